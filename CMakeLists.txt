@@ -1,0 +1,67 @@
+cmake_minimum_required(VERSION 3.16)
+project(endoddc VERSION 0.1.0 LANGUAGES C CXX)
+
+# libtorch code at -O0 is unusably slow, and catkin sets no build type.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(ENDODDC_BUILD_TESTS "Build the unit and parity tests" ON)
+option(ENDODDC_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+option(ENDODDC_USE_PCH "Precompile the libtorch headers" ON)
+set(ENDODDC_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH
+    "Folder with design/, golden/ and reference/ (the parity tests read it)")
+
+# ---------------------------------------------------------------------------------------------
+# Dependencies of the ROS-free core.
+find_package(Torch REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C CXX)
+find_package(CLI11 QUIET)
+find_package(Threads REQUIRED)
+
+# catkin is optional: without it the core, its tools and its tests build with plain CMake.
+find_package(catkin QUIET COMPONENTS message_generation std_msgs)
+if(catkin_FOUND)
+  message(STATUS "endoddc: catkin found, building the ROS package")
+  add_message_files(FILES CompletionStats.msg)
+  generate_messages(DEPENDENCIES std_msgs)
+  catkin_package(
+    INCLUDE_DIRS include
+    LIBRARIES endoddc_core
+    CATKIN_DEPENDS message_runtime std_msgs)
+else()
+  message(STATUS "endoddc: catkin not found, building the ROS-free core only")
+  enable_testing()
+endif()
+
+include(cmake/EndoddcTargets.cmake)
+
+# ---------------------------------------------------------------------------------------------
+# The ROS-free core: one static library per concept folder, joined by the `endoddc_core` target.
+# Only the core's own include folder is visible to it, so a ROS include fails to compile.
+endoddc_core_component(io        DEPS nlohmann_json::nlohmann_json)
+endoddc_core_component(diffusion)
+endoddc_core_component(model     DEPS endoddc_core_diffusion yaml-cpp nlohmann_json::nlohmann_json)
+endoddc_core_component(train     DEPS endoddc_core_model endoddc_core_io)
+endoddc_core_component(data      DEPS ${OpenCV_LIBS} ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES}
+                                INCLUDES ${OpenCV_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+
+add_library(endoddc_core INTERFACE)
+target_link_libraries(endoddc_core INTERFACE ${ENDODDC_CORE_COMPONENTS})
+
+# Tools of the core (one folder per executable under src/tools/<name>/).
+endoddc_add_tools()
+
+if(ENDODDC_BUILD_TESTS)
+  add_subdirectory(test)
+endif()
+if(ENDODDC_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
+endif()

@@ -1,0 +1,2 @@
+// Translation unit that owns the precompiled libtorch header.
+#include <torch/torch.h>

@@ -1,0 +1,21 @@
+# Every test/<component>/<unit>_test.cpp is one gtest executable and one CTest entry.
+find_package(GTest REQUIRED)
+
+file(GLOB support_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp")
+add_library(endoddc_test_support STATIC ${support_sources})
+target_include_directories(endoddc_test_support PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(endoddc_test_support PUBLIC endoddc_core GTest::gtest)
+target_compile_definitions(endoddc_test_support PUBLIC
+  ENDODDC_SHARED_DIR="${ENDODDC_SHARED_DIR}"
+  ENDODDC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endoddc_use_torch(endoddc_test_support)
+
+file(GLOB_RECURSE test_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp")
+foreach(source IN LISTS test_sources)
+  get_filename_component(name "${source}" NAME_WE)
+  add_executable(${name} "${source}")
+  target_link_libraries(${name} PRIVATE endoddc_test_support GTest::gtest_main)
+  endoddc_use_torch(${name})
+  add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
+endforeach()
