@@ -4,7 +4,12 @@ find_package(GTest REQUIRED)
 file(GLOB support_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp")
 add_library(endoddc_test_support STATIC ${support_sources})
 target_include_directories(endoddc_test_support PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
-target_link_libraries(endoddc_test_support PUBLIC endoddc_core GTest::gtest)
+# The support library needs only the tensor-file reader, so a half-built component elsewhere in
+# the core does not stop unrelated tests from building.
+if(TARGET endoddc_core_io)
+  target_link_libraries(endoddc_test_support PUBLIC endoddc_core_io)
+endif()
+target_link_libraries(endoddc_test_support PUBLIC GTest::gtest)
 target_compile_definitions(endoddc_test_support PUBLIC
   ENDODDC_SHARED_DIR="${ENDODDC_SHARED_DIR}"
   ENDODDC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -14,7 +19,15 @@ file(GLOB_RECURSE test_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_
 foreach(source IN LISTS test_sources)
   get_filename_component(name "${source}" NAME_WE)
   add_executable(${name} "${source}")
-  target_link_libraries(${name} PRIVATE endoddc_test_support GTest::gtest_main)
+  # test/<component>/<unit>_test.cpp links endoddc_core_<component> (and what it depends on).
+  file(RELATIVE_PATH rel "${CMAKE_CURRENT_SOURCE_DIR}" "${source}")
+  get_filename_component(folder "${rel}" DIRECTORY)
+  if(TARGET endoddc_core_${folder})
+    set(component endoddc_core_${folder})
+  else()
+    set(component endoddc_core)
+  endif()
+  target_link_libraries(${name} PRIVATE ${component} endoddc_test_support GTest::gtest_main)
   endoddc_use_torch(${name})
   add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
