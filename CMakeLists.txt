@@ -56,7 +56,10 @@ endoddc_core_component(data      DEPS ${OpenCV_LIBS} ${HDF5_CXX_LIBRARIES} ${HDF
 add_library(endoddc_core INTERFACE)
 target_link_libraries(endoddc_core INTERFACE ${ENDODDC_CORE_COMPONENTS})
 
-# Tools of the core (one folder per executable under src/tools/<name>/).
+# Tools of the core (one folder per executable under src/tools/<name>/), with the components each
+# links when it needs less than the whole core.
+set(ENDODDC_TOOL_synth_DEPS endoddc_core_data)
+set(ENDODDC_TOOL_convert_DEPS endoddc_core_model endoddc_core_io)
 endoddc_add_tools()
 
 if(ENDODDC_BUILD_TESTS)
