@@ -247,6 +247,10 @@ Header parse_header(const char* json_text, size_t json_size, uint64_t data_size,
     }
     return true;
   };
+  // nlohmann's lexer takes a NUL byte for the end of the input and would ignore what follows it.
+  if (std::memchr(json_text, '\0', json_size) != nullptr)
+    fail(source, "the header is not valid JSON: it contains a NUL byte at offset " +
+                     std::to_string(static_cast<const char*>(std::memchr(json_text, '\0', json_size)) - json_text));
   nlohmann::json root;
   try {
     root = nlohmann::json::parse(json_text, json_text + json_size, callback);
