@@ -1,0 +1,2 @@
+# Test-sized network: every module present, a few channels each. For unit tests only.
+preset: tiny

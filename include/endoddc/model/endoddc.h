@@ -1,0 +1,83 @@
+// The assembled EndoDDC network (NETWORK.md §2): backbone, depth and gradient ConvGRUs, conditional
+// DDIM refinement at the last iteration, convex upsampling and DySPN.
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "endoddc/diffusion/lrdm.h"
+#include "endoddc/model/backbone.h"
+#include "endoddc/model/dyspn.h"
+#include "endoddc/model/model_options.h"
+#include "endoddc/model/stage_timer.h"
+#include "endoddc/model/update_blocks.h"
+
+namespace endoddc::model {
+
+/// Rate between the input and the GRU grid.
+constexpr int64_t kGruDownsampleRate = 4;
+
+struct ForwardOptions {
+  /// Diffusion start x_T (replaces the seeded draw): [B,1,h,w] on the native grid, or the official
+  /// grid size in `official` mode. For tests and reference parity.
+  c10::optional<torch::Tensor> x_T;
+  /// Seed of the diffusion noise; the ModelOptions seed when unset.
+  std::optional<uint64_t> seed;
+  /// Also run the depth head at the last iteration (inference skips it: the diffusion replaces it).
+  bool keep_last_gru_depth = false;
+  /// Receives stage boundaries (optional).
+  StageObserver* observer = nullptr;
+};
+
+struct InferenceOutput {
+  torch::Tensor depth_mm;             // [B,1,H,W] after DySPN (float32)
+  torch::Tensor depth_before_spn_mm;  // [B,1,H,W] after convex upsampling (and exp)
+  torch::Tensor init_depth;           // [B,1,H/4,W/4] backbone coarse depth (network units)
+  torch::Tensor gru_depth;            // [B,1,H/4,W/4] depth GRU at the last iteration (if kept)
+  torch::Tensor diffusion_depth;      // [B,1,H/4,W/4] de-normalised diffusion sample (if enabled)
+};
+
+/// Everything the training losses need (NETWORK.md §11.1).
+struct TrainingOutput {
+  std::vector<torch::Tensor> depth_mm;             // per iteration [B,1,H,W], after DySPN
+  std::vector<torch::Tensor> depth_before_spn_mm;  // per iteration [B,1,H,W]
+  std::vector<torch::Tensor> depth_grad;           // per iteration [B,2,H/4,W/4], clamped to ±grad_clamp
+  torch::Tensor noise_predicted;                   // diffusion ε̂ (undefined without diffusion)
+  torch::Tensor noise_target;                      // diffusion ε
+  torch::Tensor init_depth;                        // [B,1,H/4,W/4]
+};
+
+/// Inputs everywhere: rgb [B,3,H,W] ImageNet-normalised float, sparse depth [B,1,H,W] float mm
+/// (0 = missing), same device and dtype as the model; H and W multiples of 4 (at least 32).
+/// Throws c10::Error (TORCH_CHECK) on shape contract violations.
+class EndoDdcImpl : public torch::nn::Module {
+ public:
+  explicit EndoDdcImpl(const ModelOptions& options);
+
+  /// The pruned inference path: no gradient GRU, no training noise pass, upsampling and SPN once,
+  /// all under torch::InferenceMode. Deterministic for a given input and seed.
+  InferenceOutput infer(const torch::Tensor& rgb, const torch::Tensor& sparse_depth_mm,
+                        const ForwardOptions& forward = {});
+
+  /// The full training graph (both GRUs, SPN at every iteration, the noise-prediction pass).
+  TrainingOutput forward_train(const torch::Tensor& rgb, const torch::Tensor& sparse_depth_mm,
+                               const ForwardOptions& forward = {});
+
+  const ModelOptions& options() const { return options_; }
+
+ private:
+  void check_inputs(const torch::Tensor& rgb, const torch::Tensor& sparse_depth_mm) const;
+  torch::Tensor to_output_depth(const torch::Tensor& network_depth) const;  // exp in `exp` format
+
+  ModelOptions options_;
+  Backbone backbone_{nullptr};
+  Dyspn prop_layer_{nullptr};
+  GradientUpdateBlock update_block_{nullptr};
+  DepthUpdateBlock update_depth_{nullptr};
+  diffusion::Lrdm lrdm_{nullptr};
+};
+TORCH_MODULE(EndoDdc);
+
+}  // namespace endoddc::model
