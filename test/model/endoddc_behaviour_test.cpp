@@ -1,0 +1,116 @@
+// Behaviour of the assembled model: determinism, input sizes, switches, the paper-size forward.
+#include <gtest/gtest.h>
+
+#include "endoddc/model/endoddc.h"
+
+namespace endoddc::model {
+namespace {
+
+struct Inputs {
+  torch::Tensor rgb, sparse_mm;
+};
+
+Inputs make_inputs(int64_t height, int64_t width, uint64_t seed = 7) {
+  torch::manual_seed(seed);
+  Inputs in;
+  in.rgb = torch::randn({1, 3, height, width});
+  auto gt = 20.0 + 60.0 * torch::rand({1, 1, height, width});
+  in.sparse_mm = gt * (torch::rand({1, 1, height, width}) < 0.01).to(torch::kFloat);  // ~1% valid
+  return in;
+}
+
+EndoDdc make_model(ModelOptions options) {
+  torch::manual_seed(1);
+  EndoDdc model(options);
+  model->eval();
+  // An untrained ReLU depth head is often all zero, and a constant coarse depth collapses the
+  // diffusion's quantile range to a point; a positive bias gives it a spread, as a trained model has.
+  torch::NoGradGuard no_grad;
+  model->named_parameters()["backbone.dep_dec0.0.bias"].fill_(30.0);
+  return model;
+}
+
+TEST(EndoDdcBehaviour, SameInputAndSeedGiveBitIdenticalDepth) {
+  auto model = make_model(preset("tiny"));
+  const auto in = make_inputs(64, 80);
+  const auto a = model->infer(in.rgb, in.sparse_mm).depth_mm;
+  const auto b = model->infer(in.rgb, in.sparse_mm).depth_mm;
+  EXPECT_TRUE(torch::equal(a, b));
+  ForwardOptions other_seed;
+  other_seed.seed = 12345;
+  EXPECT_FALSE(torch::equal(a, model->infer(in.rgb, in.sparse_mm, other_seed).depth_mm));
+}
+
+TEST(EndoDdcBehaviour, WorksAtPaperAndReferenceSizesInBothGrids) {
+  for (auto grid : {DiffusionGrid::kNative, DiffusionGrid::kOfficial}) {
+    auto options = preset("tiny");
+    options.diffusion.grid = grid;
+    auto model = make_model(options);
+    for (auto [h, w] : std::vector<std::pair<int64_t, int64_t>>{{256, 320}, {228, 304}, {96, 132}}) {
+      const auto in = make_inputs(h, w);
+      const auto out = model->infer(in.rgb, in.sparse_mm);
+      EXPECT_EQ(out.depth_mm.sizes(), (std::vector<int64_t>{1, 1, h, w})) << to_string(grid);
+      EXPECT_EQ(out.diffusion_depth.sizes(), (std::vector<int64_t>{1, 1, h / 4, w / 4}));
+      EXPECT_TRUE(torch::isfinite(out.depth_mm).all().item<bool>()) << h << "x" << w;
+    }
+  }
+}
+
+TEST(EndoDdcBehaviour, RejectsSizesThatAreNotMultiplesOfFour) {
+  auto model = make_model(preset("tiny"));
+  const auto in = make_inputs(66, 80);
+  EXPECT_THROW(model->infer(in.rgb, in.sparse_mm), c10::Error);
+  EXPECT_THROW(model->infer(in.rgb, in.sparse_mm.narrow(3, 0, 40)), c10::Error);
+}
+
+TEST(EndoDdcBehaviour, WithoutDiffusionTheGruDepthIsUpsampled) {
+  auto options = preset("tiny");
+  options.use_diffusion = false;
+  auto model = make_model(options);
+  const auto in = make_inputs(64, 64);
+  const auto out = model->infer(in.rgb, in.sparse_mm);
+  EXPECT_FALSE(out.diffusion_depth.defined());
+  ASSERT_TRUE(out.gru_depth.defined());
+  EXPECT_EQ(out.depth_mm.sizes(), in.sparse_mm.sizes());
+}
+
+TEST(EndoDdcBehaviour, ExpFormatExponentiatesBeforeSpn) {
+  auto linear_options = preset("tiny");
+  linear_options.use_diffusion = false;
+  auto exp_options = linear_options;
+  exp_options.depth_format = DepthFormat::kExp;
+  auto linear = make_model(linear_options);
+  auto exponential = make_model(exp_options);  // same seed: same weights
+  const auto in = make_inputs(64, 64);
+  const auto a = linear->infer(in.rgb, in.sparse_mm).depth_before_spn_mm;
+  const auto b = exponential->infer(in.rgb, in.sparse_mm).depth_before_spn_mm;
+  EXPECT_TRUE(torch::allclose(torch::exp(a), b, 1e-5, 1e-6));
+}
+
+TEST(EndoDdcBehaviour, SparseDepthIsReinjectedBySpn) {
+  auto model = make_model(preset("tiny"));
+  const auto in = make_inputs(64, 64);
+  const auto out = model->infer(in.rgb, in.sparse_mm);
+  const auto mask = in.sparse_mm > 0;
+  // DySPN blends towards the sparse value wherever one exists: the residual there must shrink.
+  const auto before = (out.depth_before_spn_mm - in.sparse_mm).abs().masked_select(mask).mean().item<double>();
+  const auto after = (out.depth_mm - in.sparse_mm).abs().masked_select(mask).mean().item<double>();
+  EXPECT_LT(after, before);
+}
+
+TEST(EndoDdcBehaviour, PaperPresetRunsOneFullForwardAt256x320) {
+  auto model = make_model(preset("paper"));
+  const auto in = make_inputs(256, 320);
+  DeviceStageTimer timer(torch::kCPU);
+  ForwardOptions forward;
+  forward.observer = &timer;
+  const auto out = model->infer(in.rgb, in.sparse_mm, forward);
+  EXPECT_EQ(out.depth_mm.sizes(), (std::vector<int64_t>{1, 1, 256, 320}));
+  EXPECT_TRUE(torch::isfinite(out.depth_mm).all().item<bool>());
+  for (std::size_t s = 0; s < kStageCount; ++s) {
+    EXPECT_GT(timer.milliseconds()[s], 0.0) << stage_name(static_cast<Stage>(s));
+  }
+}
+
+}  // namespace
+}  // namespace endoddc::model
