@@ -1,0 +1,127 @@
+#include "endoddc/io/convert_tool.h"
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "endoddc/io/state_dict.h"
+#include "endoddc/io/torch_import.h"
+
+namespace endoddc::io {
+namespace {
+
+constexpr const char* kProgram = "endoddc_convert";
+
+bool starts_with_zip_signature(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[4] = {};
+  in.read(magic, sizeof(magic));
+  return in.gcount() == 4 && std::memcmp(magic, "PK\x03\x04", 4) == 0;
+}
+
+std::string file_name(const std::string& path) {
+  const auto slash = path.find_last_of('/');
+  return slash == std::string::npos ? path : path.substr(slash + 1);
+}
+
+std::string read_model_options_json(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConvertError(path + ": cannot open the metadata JSON: " + std::strerror(errno));
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  nlohmann::ordered_json options;
+  try {
+    options = nlohmann::ordered_json::parse(text);
+  } catch (const nlohmann::json::exception& error) {
+    throw ConvertError(path + ": the metadata JSON does not parse: " + error.what());
+  }
+  if (!options.is_object())
+    throw ConvertError(path + ": the metadata JSON must be an object (the model options), not " +
+                       std::string(options.type_name()));
+  return options.dump();
+}
+
+std::string shape_string(const torch::Tensor& tensor) {
+  std::string text = "[";
+  for (int64_t d = 0; d < tensor.dim(); ++d) text += (d ? ", " : "") + std::to_string(tensor.size(d));
+  return text + "]";
+}
+
+int64_t byte_count(const TensorFile& file) {
+  int64_t bytes = 0;
+  for (const auto& name : file.names) bytes += file.at(name).numel() * file.at(name).element_size();
+  return bytes;
+}
+
+}  // namespace
+
+TensorFile read_tensor_file(const std::string& path) {
+  if (starts_with_zip_signature(path)) return import_torch_checkpoint(path);
+  return read_safetensors(path);
+}
+
+std::string convert_checkpoint(const ConvertRequest& request) {
+  if (request.input.empty() || request.output.empty())
+    throw ConvertError("converting needs both --input and --output");
+  // Read the options first: a bad options file should fail before the (large) checkpoint is read.
+  const std::string model_options =
+      request.metadata_json.empty() ? std::string() : read_model_options_json(request.metadata_json);
+  const TensorFile file = read_tensor_file(request.input);
+  std::map<std::string, std::string> metadata = file.metadata;
+  metadata[kSourceMetadataKey] = file_name(request.input);
+  if (!model_options.empty()) metadata[kModelOptionsMetadataKey] = model_options;
+
+  std::vector<std::pair<std::string, torch::Tensor>> tensors;
+  tensors.reserve(file.names.size());
+  for (const auto& name : file.names) tensors.emplace_back(name, file.at(name));
+  write_safetensors(request.output, tensors, metadata);
+  return "wrote " + std::to_string(tensors.size()) + " tensors (" + std::to_string(byte_count(file)) +
+         " bytes) from " + request.input + " to " + request.output +
+         (model_options.empty() ? "" : " with model options from " + request.metadata_json);
+}
+
+std::string describe_tensor_file(const TensorFile& file) {
+  std::ostringstream text;
+  text << "file: " << file.source << "\n";
+  text << "tensors: " << file.names.size() << " (" << byte_count(file) << " bytes)\n";
+  text << "metadata: " << file.metadata.size() << (file.metadata.empty() ? "\n" : " entries\n");
+  for (const auto& [key, value] : file.metadata) text << "  " << key << ": " << value << "\n";
+  for (const auto& name : file.names) {
+    const torch::Tensor& tensor = file.at(name);
+    text << name << "\t" << safetensors_dtype_name(tensor.scalar_type()) << "\t" << shape_string(tensor) << "\n";
+  }
+  return text.str();
+}
+
+int run_tool_action(const std::string& program, const std::function<void()>& action, std::ostream& err) {
+  try {
+    action();
+    return 0;
+  } catch (const std::exception& error) {
+    err << program << ": error: " << error.what() << "\n";
+    return 1;
+  }
+}
+
+int run_convert(const ConvertRequest& request, std::ostream& out, std::ostream& err) {
+  return run_tool_action(
+      kProgram,
+      [&] {
+        const bool converting = !request.input.empty() || !request.output.empty() || !request.metadata_json.empty();
+        const bool inspecting = !request.inspect.empty();
+        if (converting && inspecting) throw ConvertError("--inspect cannot be combined with --input/--output");
+        if (!converting && !inspecting)
+          throw ConvertError("nothing to do: give --input CKPT --output FILE, or --inspect FILE");
+        if (inspecting) {
+          out << describe_tensor_file(read_tensor_file(request.inspect));
+        } else {
+          out << convert_checkpoint(request) << "\n";
+        }
+      },
+      err);
+}
+
+}  // namespace endoddc::io

@@ -1,0 +1,31 @@
+// endoddc_convert: torch.save checkpoints to safetensors weights, and inspection of tensor files.
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "endoddc/io/convert_tool.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"Converts PyTorch torch.save checkpoints to endoddc safetensors weights and inspects tensor files.",
+               "endoddc_convert"};
+  endoddc::io::ConvertRequest request;
+
+  // Mode: convert.
+  auto* input = app.add_option("--input", request.input, "torch.save checkpoint (plain dict or {'net': dict})")
+                    ->check(CLI::ExistingFile);
+  auto* output = app.add_option("--output", request.output, "safetensors file to write");
+  auto* metadata = app.add_option("--metadata-json", request.metadata_json,
+                                  "JSON file with the model options, stored as metadata 'model_options'")
+                       ->check(CLI::ExistingFile);
+  input->needs(output);
+  output->needs(input);
+  metadata->needs(input);
+  // Mode: inspect.
+  auto* inspect = app.add_option("--inspect", request.inspect, "print names, dtypes, shapes and metadata of a file")
+                      ->check(CLI::ExistingFile);
+  inspect->excludes(input)->excludes(output)->excludes(metadata);
+  // Further modes: add their options above and dispatch to them here, before run_convert.
+
+  CLI11_PARSE(app, argc, argv);
+  return endoddc::io::run_convert(request, std::cout, std::cerr);
+}
