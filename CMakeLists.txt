@@ -60,6 +60,7 @@ target_link_libraries(endoddc_core INTERFACE ${ENDODDC_CORE_COMPONENTS})
 # links when it needs less than the whole core.
 set(ENDODDC_TOOL_synth_DEPS endoddc_core_data)
 set(ENDODDC_TOOL_convert_DEPS endoddc_core_model endoddc_core_io)
+set(ENDODDC_TOOL_bench_DEPS endoddc_core_model)
 endoddc_add_tools()
 
 if(ENDODDC_BUILD_TESTS)
