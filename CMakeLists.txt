@@ -48,7 +48,7 @@ include(cmake/EndoddcTargets.cmake)
 # Only the core's own include folder is visible to it, so a ROS include fails to compile.
 endoddc_core_component(io        DEPS nlohmann_json::nlohmann_json)
 endoddc_core_component(diffusion)
-endoddc_core_component(model     DEPS endoddc_core_diffusion yaml-cpp nlohmann_json::nlohmann_json)
+endoddc_core_component(model     DEPS endoddc_core_diffusion endoddc_core_io yaml-cpp nlohmann_json::nlohmann_json)
 endoddc_core_component(train     DEPS endoddc_core_model endoddc_core_io)
 endoddc_core_component(data      DEPS ${OpenCV_LIBS} ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES}
                                 INCLUDES ${OpenCV_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})

@@ -20,5 +20,5 @@ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release ${ENDODDC_CMAKE
 cmake --build "$build" -j "$jobs"
 
 # Each test binary is one CTest entry; libtorch's thread pool is kept small on small machines.
-export OMP_NUM_THREADS="${OMP_NUM_THREADS:-2}"
+export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
 ctest --test-dir "$build" --output-on-failure --timeout 1800 -j 1

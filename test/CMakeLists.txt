@@ -30,5 +30,7 @@ foreach(source IN LISTS test_sources)
   target_link_libraries(${name} PRIVATE ${component} endoddc_test_support GTest::gtest_main)
   endoddc_use_torch(${name})
   add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
-  set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
+  # One intra-op thread: on 2 shared cores OpenMP's spinning workers make small tensors many times
+  # slower, and the parity tests are small.
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
 endforeach()

@@ -20,8 +20,10 @@ namespace endoddc::model {
 constexpr int64_t kGruDownsampleRate = 4;
 
 struct ForwardOptions {
-  /// Diffusion start x_T (replaces the seeded draw): [B,1,h,w] on the native grid, or the official
-  /// grid size in `official` mode. For tests and reference parity.
+  /// Replaces the seeded standard-normal draw of the diffusion (tests, reference parity): x_T itself
+  /// with `diffusion.init = noise`, the noise that forward-diffuses the coarse depth with
+  /// `coarse_depth`. [B,1,gh,gw] on the UNet grid (the official grid, or the padded native grid; a
+  /// native [B,1,H/4,W/4] map is padded).
   c10::optional<torch::Tensor> x_T;
   /// Seed of the diffusion noise; the ModelOptions seed when unset.
   std::optional<uint64_t> seed;
