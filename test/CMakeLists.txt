@@ -34,3 +34,9 @@ foreach(source IN LISTS test_sources)
   # slower, and the parity tests are small.
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
 endforeach()
+
+# The command-line list of the paper preset equals the reference list (first two columns).
+if(TARGET endoddc_convert)
+  add_test(NAME convert_list_parameters_cli
+    COMMAND bash -c "diff <(\"$<TARGET_FILE:endoddc_convert>\" --list-parameters --preset paper) <(cut -f1,2 \"${ENDODDC_SHARED_DIR}/reference/endoddc_state_dict.tsv\")")
+endif()

@@ -26,4 +26,8 @@ struct LoadedModel {
 /// Strict: any missing, unexpected or mis-shaped tensor throws io::WeightsError naming them.
 LoadedModel load_model(const std::string& path, const ModelOptions* options_override = nullptr);
 
+/// The `endoddc_convert --list-parameters` text for a preset name or model YAML file: one
+/// `name<TAB>[d0, d1, ...]` line per parameter and buffer, in reference state_dict order.
+std::string list_model_parameters(const std::string& preset_or_path);
+
 }  // namespace endoddc::model

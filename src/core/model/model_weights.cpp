@@ -27,4 +27,9 @@ LoadedModel load_model(const std::string& path, const ModelOptions* options_over
   return loaded;
 }
 
+std::string list_model_parameters(const std::string& preset_or_path) {
+  EndoDdc model(resolve_model_options(preset_or_path));
+  return io::format_parameter_list(io::ordered_state_dict(*model));
+}
+
 }  // namespace endoddc::model

@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include "endoddc/io/convert_tool.h"
+#include "endoddc/model/model_weights.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"Converts PyTorch torch.save checkpoints to endoddc safetensors weights and inspects tensor files.",
@@ -24,8 +25,19 @@ int main(int argc, char** argv) {
   auto* inspect = app.add_option("--inspect", request.inspect, "print names, dtypes, shapes and metadata of a file")
                       ->check(CLI::ExistingFile);
   inspect->excludes(input)->excludes(output)->excludes(metadata);
-  // Further modes: add their options above and dispatch to them here, before run_convert.
+  // Mode: list the parameters of a model configuration.
+  bool list_parameters = false;
+  std::string preset;
+  auto* list = app.add_flag("--list-parameters", list_parameters,
+                            "print `name<TAB>[shape]` for every parameter and buffer of --preset");
+  auto* preset_option = app.add_option("--preset", preset, "model preset (paper, small, tiny) or model YAML file");
+  list->needs(preset_option)->excludes(input)->excludes(output)->excludes(inspect);
+  preset_option->needs(list);
 
   CLI11_PARSE(app, argc, argv);
+  if (list_parameters) {
+    return endoddc::io::run_tool_action(
+        "endoddc_convert", [&] { std::cout << endoddc::model::list_model_parameters(preset); }, std::cerr);
+  }
   return endoddc::io::run_convert(request, std::cout, std::cerr);
 }
