@@ -63,6 +63,10 @@ set(ENDODDC_TOOL_convert_DEPS endoddc_core_model endoddc_core_io)
 set(ENDODDC_TOOL_bench_DEPS endoddc_core_model)
 endoddc_add_tools()
 
+if(catkin_FOUND)
+  install(DIRECTORY config launch rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+endif()
+
 if(ENDODDC_BUILD_TESTS)
   add_subdirectory(test)
 endif()
