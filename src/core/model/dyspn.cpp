@@ -31,7 +31,8 @@ torch::Tensor DyspnImpl::forward(const torch::Tensor& depth, const torch::Tensor
   TORCH_CHECK(sparse_depth.sizes() == depth.sizes() && confidence.sizes() == depth.sizes(),
               "Dyspn: sparse depth and confidence must match depth ", depth.sizes());
 
-  const auto offset_aff = conv_offset_aff_->forward(guide.to(torch::kFloat));
+  // The convolution runs in the model's dtype; sampling positions and the propagation need float32.
+  const auto offset_aff = conv_offset_aff_->forward(guide).to(torch::kFloat);
   // Offsets: channel i*2*taps + j*2 + n, n = 0 is Δy and n = 1 is Δx (deformable-conv order).
   const auto offsets = offset_aff.narrow(1, 0, 2 * iterations * taps)
                            .view({batch, iterations, taps, 2, height, width});

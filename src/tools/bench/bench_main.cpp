@@ -23,6 +23,10 @@ int main(int argc, char** argv) {
   try {
     const auto result = endoddc::model::run_latency_benchmark(config);
     std::cout << (json ? endoddc::model::benchmark_to_json(result) + "\n" : endoddc::model::benchmark_to_text(result));
+  } catch (const c10::Error& e) {
+    // e.g. a dtype whose kernels this libtorch's CPU build lacks (bf16/fp16 are meant for CUDA).
+    std::cerr << "endoddc_bench: " << e.what_without_backtrace() << "\n";
+    return 1;
   } catch (const std::exception& e) {
     std::cerr << "endoddc_bench: " << e.what() << "\n";
     return 1;
