@@ -137,6 +137,10 @@ TEST_F(ConvertToolTest, FailuresExitNonZeroWithAMessage) {
   expect_failure(bad_options, "must be an object");
   EXPECT_FALSE(fs::exists(path("out.safetensors")));
 
+  ConvertRequest legacy;
+  legacy.inspect = write_text("legacy.pt", std::string("\x80\x02\x8a\x0a", 4));
+  expect_failure(legacy, "legacy (pre-zip) torch.save format");
+
   ConvertRequest corrupt;
   corrupt.inspect = write_text("corrupt.safetensors", "garbage that is not a tensor file");
   expect_failure(corrupt, "corrupt.safetensors");

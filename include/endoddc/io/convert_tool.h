@@ -29,8 +29,8 @@ struct ConvertRequest {
   std::string inspect;        ///< --inspect: a safetensors file (or torch.save checkpoint) to describe
 };
 
-/// Reads a tensor file by content: a zip archive as a torch.save checkpoint (import_torch_checkpoint),
-/// anything else as safetensors. Throws TensorFileError.
+/// Reads a tensor file by content: a zip archive or a legacy pickle stream as a torch.save checkpoint
+/// (import_torch_checkpoint), anything else as safetensors. Throws TensorFileError.
 TensorFile read_tensor_file(const std::string& path);
 
 /// Converts request.input to the safetensors file request.output: the tensors in checkpoint order,

@@ -16,11 +16,15 @@ namespace {
 
 constexpr const char* kProgram = "endoddc_convert";
 
-bool starts_with_zip_signature(const std::string& path) {
+// torch.save writes a zip archive (PyTorch >= 1.6) or, in the legacy format, a bare pickle stream
+// (first byte: the PROTO opcode); safetensors starts with a small little-endian length instead.
+bool looks_like_torch_save(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   char magic[4] = {};
   in.read(magic, sizeof(magic));
-  return in.gcount() == 4 && std::memcmp(magic, "PK\x03\x04", 4) == 0;
+  const bool zip = in.gcount() == 4 && std::memcmp(magic, "PK\x03\x04", 4) == 0;
+  const bool legacy_pickle = in.gcount() >= 1 && static_cast<unsigned char>(magic[0]) == 0x80;
+  return zip || legacy_pickle;
 }
 
 std::string file_name(const std::string& path) {
@@ -59,7 +63,7 @@ int64_t byte_count(const TensorFile& file) {
 }  // namespace
 
 TensorFile read_tensor_file(const std::string& path) {
-  if (starts_with_zip_signature(path)) return import_torch_checkpoint(path);
+  if (looks_like_torch_save(path)) return import_torch_checkpoint(path);
   return read_safetensors(path);
 }
 
