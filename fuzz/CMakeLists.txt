@@ -11,7 +11,8 @@ set(ENDODDC_FUZZ_COMPILE_FLAGS -fsanitize=fuzzer-no-link,${ENDODDC_SANITIZERS} -
 
 # The code under test is compiled again with coverage and sanitizers (libtorch itself stays
 # uninstrumented); no precompiled header, since its flags would differ.
-add_library(endoddc_fuzz_io STATIC "${PROJECT_SOURCE_DIR}/src/core/io/safetensors.cpp")
+add_library(endoddc_fuzz_io STATIC "${PROJECT_SOURCE_DIR}/src/core/io/safetensors.cpp"
+                                   "${PROJECT_SOURCE_DIR}/src/core/io/shape_format.cpp")
 target_include_directories(endoddc_fuzz_io PUBLIC "${PROJECT_SOURCE_DIR}/include")
 target_compile_options(endoddc_fuzz_io PUBLIC ${TORCH_CXX_FLAGS_LIST} PRIVATE ${ENDODDC_FUZZ_COMPILE_FLAGS})
 target_link_libraries(endoddc_fuzz_io PUBLIC nlohmann_json::nlohmann_json "${TORCH_LIBRARIES}")

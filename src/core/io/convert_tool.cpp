@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "endoddc/io/shape_format.h"
 #include "endoddc/io/state_dict.h"
 #include "endoddc/io/torch_import.h"
 
@@ -46,12 +47,6 @@ std::string read_model_options_json(const std::string& path) {
     throw ConvertError(path + ": the metadata JSON must be an object (the model options), not " +
                        std::string(options.type_name()));
   return options.dump();
-}
-
-std::string shape_string(const torch::Tensor& tensor) {
-  std::string text = "[";
-  for (int64_t d = 0; d < tensor.dim(); ++d) text += (d ? ", " : "") + std::to_string(tensor.size(d));
-  return text + "]";
 }
 
 int64_t byte_count(const TensorFile& file) {
@@ -95,7 +90,7 @@ std::string describe_tensor_file(const TensorFile& file) {
   for (const auto& [key, value] : file.metadata) text << "  " << key << ": " << value << "\n";
   for (const auto& name : file.names) {
     const torch::Tensor& tensor = file.at(name);
-    text << name << "\t" << safetensors_dtype_name(tensor.scalar_type()) << "\t" << shape_string(tensor) << "\n";
+    text << name << "\t" << safetensors_dtype_name(tensor.scalar_type()) << "\t" << format_shape(tensor.sizes()) << "\n";
   }
   return text.str();
 }

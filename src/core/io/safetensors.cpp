@@ -15,6 +15,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "endoddc/io/shape_format.h"
+
 static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__,
               "safetensors data is little-endian and is copied without byte swapping");
 
@@ -84,12 +86,6 @@ std::string shown_name(const std::string& name) {
   }
   if (name.size() > kMaxShown) shown += "...";
   return "'" + shown + "'";
-}
-
-std::string shape_string(const std::vector<int64_t>& shape) {
-  std::string text = "[";
-  for (size_t i = 0; i < shape.size(); ++i) text += (i ? ", " : "") + std::to_string(shape[i]);
-  return text + "]";
 }
 
 uint64_t read_le_u64(const uint8_t* bytes) {
@@ -176,7 +172,7 @@ EntrySpec parse_entry(const std::string& name, const nlohmann::json& spec, uint6
                      "] run past the " + std::to_string(data_size) + "-byte data section (file truncated?)");
   if (entry.end - entry.begin != byte_count)
     fail(source, tensor + ": data_offsets span " + std::to_string(entry.end - entry.begin) + " bytes but " +
-                     entry.dtype->name + " " + shape_string(entry.shape) + " needs " + std::to_string(byte_count));
+                     entry.dtype->name + " " + format_shape(entry.shape) + " needs " + std::to_string(byte_count));
   return entry;
 }
 
@@ -333,7 +329,7 @@ EncodedFile encode_plan(const std::vector<std::pair<std::string, torch::Tensor>>
     torch::Tensor payload = tensor.detach().to(torch::kCPU).contiguous();
     const uint64_t bytes = static_cast<uint64_t>(payload.numel()) * info->itemsize;
     json += (first ? "" : ",") + json_string(name, source, "tensor name") + ":{\"dtype\":\"" + info->name +
-            "\",\"shape\":" + shape_string(payload.sizes().vec()) + ",\"data_offsets\":[" +
+            "\",\"shape\":" + format_shape(payload.sizes()) + ",\"data_offsets\":[" +
             std::to_string(plan.data_bytes) + "," + std::to_string(plan.data_bytes + bytes) + "]}";
     first = false;
     plan.data_bytes += bytes;

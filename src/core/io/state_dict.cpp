@@ -4,16 +4,12 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "endoddc/io/shape_format.h"
+
 namespace endoddc::io {
 namespace {
 
 constexpr size_t kNamesPerKindInSummary = 10;
-
-std::string shape_string(const std::vector<int64_t>& shape) {
-  std::string text = "[";
-  for (size_t i = 0; i < shape.size(); ++i) text += (i ? ", " : "") + std::to_string(shape[i]);
-  return text + "]";
-}
 
 std::string join_names(const std::vector<std::string>& names) {
   std::string text;
@@ -51,8 +47,8 @@ std::string LoadReport::summary() const {
   if (!mismatched.empty()) {
     text << "; mismatched:";
     for (size_t i = 0; i < mismatched.size() && i < kNamesPerKindInSummary; ++i)
-      text << (i ? "," : "") << " " << mismatched[i].name << " (module " << shape_string(mismatched[i].expected)
-           << ", file " << shape_string(mismatched[i].found) << ")";
+      text << (i ? "," : "") << " " << mismatched[i].name << " (module " << format_shape(mismatched[i].expected)
+           << ", file " << format_shape(mismatched[i].found) << ")";
     if (mismatched.size() > kNamesPerKindInSummary)
       text << ", ... (" << mismatched.size() - kNamesPerKindInSummary << " more)";
   }
@@ -103,7 +99,7 @@ void save_weights(const std::string& path, const torch::nn::Module& module,
 
 std::string format_parameter_list(const std::vector<std::pair<std::string, torch::Tensor>>& tensors) {
   std::string text;
-  for (const auto& [name, tensor] : tensors) text += name + "\t" + shape_string(tensor.sizes().vec()) + "\n";
+  for (const auto& [name, tensor] : tensors) text += name + "\t" + format_shape(tensor.sizes()) + "\n";
   return text;
 }
 
