@@ -1,0 +1,28 @@
+// What every dataset does to a raw frame: an optional transform, then sparse-depth simulation
+// (NETWORK.md §11.6: sparse samples are drawn after augmentation, from the augmented GT).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+
+#include "endoddc/data/depth_sample.h"
+#include "endoddc/data/sparse_sampling.h"
+#include "endoddc/data/transforms.h"
+
+namespace endoddc::data {
+
+struct SampleProcessing {
+  /// Applied first; null = the frame as read.
+  std::shared_ptr<const FrameTransform> transform;
+  /// Sensor model; unset = sparse_depth_mm all zero.
+  std::optional<SparseSamplerOptions> sparse = SparseSamplerOptions{};
+  /// Seed of all the randomness (the reference seeds 43 for testing).
+  uint64_t seed = 43;
+
+  /// The processed sample. Its randomness is a function of (seed, epoch, index) only, so the
+  /// result does not depend on the order or the thread in which samples are read.
+  DepthSample apply(DepthSample raw, uint64_t index, uint64_t epoch) const;
+};
+
+}  // namespace endoddc::data

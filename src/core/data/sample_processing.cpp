@@ -1,0 +1,13 @@
+#include "endoddc/data/sample_processing.h"
+
+namespace endoddc::data {
+
+DepthSample SampleProcessing::apply(DepthSample raw, uint64_t index, uint64_t epoch) const {
+  Rng rng(mix_seed(mix_seed(seed, epoch), index));
+  DepthSample s = transform ? transform->apply(raw, rng) : std::move(raw);
+  s.sparse_depth_mm = sparse ? simulate_sparse_depth(s, *sparse, rng) : torch::zeros_like(s.gt_depth_mm);
+  check_sample(s);
+  return s;
+}
+
+}  // namespace endoddc::data
