@@ -50,7 +50,7 @@ endoddc_core_component(io        DEPS nlohmann_json::nlohmann_json)
 endoddc_core_component(diffusion)
 endoddc_core_component(model     DEPS endoddc_core_diffusion endoddc_core_io yaml-cpp nlohmann_json::nlohmann_json)
 endoddc_core_component(train     DEPS endoddc_core_model endoddc_core_io)
-endoddc_core_component(data      DEPS ${OpenCV_LIBS} ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES}
+endoddc_core_component(data      DEPS ${OpenCV_LIBS} ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} nlohmann_json::nlohmann_json
                                 INCLUDES ${OpenCV_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 
 add_library(endoddc_core INTERFACE)

@@ -3,18 +3,26 @@
 set(ENDODDC_CORE_COMPONENTS "")
 separate_arguments(TORCH_CXX_FLAGS_LIST UNIX_COMMAND "${TORCH_CXX_FLAGS}")
 
-# A translation unit that includes torch costs ~30 s; one precompiled header shared by every
-# target cuts that to a few seconds.
+# A translation unit that includes torch costs ~30 s; one precompiled header, built once and reused
+# by every target, cuts that to a few seconds. Reuse needs identical flags, so every C++ target of
+# the project is position-independent code of the same kind (-fPIC, also for executables).
 if(ENDODDC_USE_PCH)
   add_library(endoddc_torch_pch STATIC "${CMAKE_CURRENT_LIST_DIR}/torch_pch.cpp")
   target_link_libraries(endoddc_torch_pch PUBLIC "${TORCH_LIBRARIES}")
-  target_compile_options(endoddc_torch_pch PUBLIC ${TORCH_CXX_FLAGS_LIST})
-  target_precompile_headers(endoddc_torch_pch PUBLIC <torch/torch.h>)
+  target_compile_options(endoddc_torch_pch PUBLIC ${TORCH_CXX_FLAGS_LIST} -Winvalid-pch)
+  target_precompile_headers(endoddc_torch_pch PRIVATE <torch/torch.h>)
 endif()
 
 function(endoddc_use_torch target)
   if(ENDODDC_USE_PCH)
     target_link_libraries(${target} PRIVATE endoddc_torch_pch)
+    target_precompile_headers(${target} REUSE_FROM endoddc_torch_pch)
+    get_target_property(type ${target} TYPE)
+    if(type STREQUAL "EXECUTABLE")
+      # Same -fPIC as the header's own target (CMake would use -fPIE here).
+      set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+      target_compile_options(${target} PRIVATE -fPIC)
+    endif()
   else()
     target_link_libraries(${target} PRIVATE "${TORCH_LIBRARIES}")
     target_compile_options(${target} PRIVATE ${TORCH_CXX_FLAGS_LIST})

@@ -54,14 +54,20 @@ TEST(ModuleGolden, DepthUpdateBlock) {
 
 TEST(ModuleGolden, ConvexUpsample) {
   const auto g = load_golden("convex_upsample.safetensors");
-  expect_golden_close(convex_upsample(g.at("in.depth"), g.at("in.mask"), 4), g.at("out.depth_up"),
-                      kGoldenTolerance, "depth_up");
+  const auto up = convex_upsample(g.at("in.depth"), g.at("in.mask"), 4);
+  EXPECT_EQ(up.size(2), 4 * g.at("in.depth").size(2));
+  EXPECT_EQ(up.size(3), 4 * g.at("in.depth").size(3));
+  expect_golden_close(up, g.at("out.depth_up"), kGoldenTolerance, "depth_up");
 }
 
 TEST(ModuleGolden, Dyspn) {
   const auto g = load_golden("dyspn.safetensors");
   Dyspn spn(kPaper.spn);
   test::golden_fill(*spn, "prop_layer");
+  // The fixed cross of base offsets is not filled: (0,-1), (-1,0), (0,0), (1,0), (0,1) in (x, y).
+  const auto base = spn->named_parameters()["offset_3x3"];
+  EXPECT_TRUE(torch::equal(base.view({5, 2}), torch::tensor({{0.f, -1.f}, {-1.f, 0.f}, {0.f, 0.f}, {1.f, 0.f}, {0.f, 1.f}})));
+  EXPECT_FALSE(base.requires_grad());
   torch::NoGradGuard no_grad;
   const auto out = spn->forward(g.at("in.depth"), g.at("in.guide"), g.at("in.sparse_depth"), g.at("in.confidence"));
   expect_golden_close(out, g.at("out.depth"), kGoldenTolerance, "depth");
