@@ -1,4 +1,4 @@
-# The shipped CPU default: the EndoDDC topology with narrow layers (about 3 M parameters).
+# The shipped CPU default: the EndoDDC topology with narrow layers (13.6 M parameters).
 preset: small
 diffusion:
   init: coarse_depth
