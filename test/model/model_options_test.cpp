@@ -45,6 +45,13 @@ TEST(ModelOptions, JsonRoundTripKeepsEveryField) {
   const auto json = model_options_to_json(o);
   const auto back = model_options_from_string(json, "round trip");
   EXPECT_EQ(model_options_to_json(back), json);
+  EXPECT_EQ(back.depth_format, DepthFormat::kExp);
+  EXPECT_EQ(back.diffusion.quantile_scope, QuantileScope::kBatch);
+  EXPECT_EQ(back.diffusion.condition, DiffusionCondition::kNone);
+  EXPECT_EQ(back.backbone.pvt.embed_dims, (std::array<int64_t, 4>{16, 32, 48, 64}));
+  EXPECT_EQ(back.diffusion.unet.channel_mult, o.diffusion.unet.channel_mult);
+  EXPECT_EQ(back.seed, 99u);
+  EXPECT_NE(json.find("\"official_grid_width\""), std::string::npos);
 }
 
 TEST(ModelOptions, BadDocumentsGiveClearErrors) {

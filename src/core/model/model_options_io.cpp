@@ -77,17 +77,38 @@ class Reader {
   std::set<std::string> seen_;
 };
 
-void read_all(Reader& r, ModelOptions& o) {
-  r.get("preset", o.preset);
-  r.get_enum("depth_format", o.depth_format, parse_depth_format);
-  r.get("gru_iters", o.gru_iters);
-  r.get("hidden_dim", o.hidden_dim);
-  r.get("context_dim", o.context_dim);
-  r.get("grad_clamp", o.grad_clamp);
-  r.get("use_diffusion", o.use_diffusion);
-  r.get("seed", o.seed);
+// Writes every field into a JSON object; the same visit() drives reading and writing, so the two
+// can never list different fields.
+class Writer {
+ public:
+  explicit Writer(Json& json) : json_(json) {}
+  template <typename T>
+  void get(const char* key, T& value) {
+    json_[key] = value;
+  }
+  template <typename E>
+  void get_enum(const char* key, E& value, E (*)(const std::string&)) {
+    json_[key] = to_string(value);
+  }
+  Writer child(const char* key) { return Writer(json_[key]); }
+
+ private:
+  Json& json_;
+};
+
+// Every field of ModelOptions, once. V is Reader or Writer.
+template <typename V>
+void visit(V& v, ModelOptions& o) {
+  v.get("preset", o.preset);
+  v.get_enum("depth_format", o.depth_format, parse_depth_format);
+  v.get("gru_iters", o.gru_iters);
+  v.get("hidden_dim", o.hidden_dim);
+  v.get("context_dim", o.context_dim);
+  v.get("grad_clamp", o.grad_clamp);
+  v.get("use_diffusion", o.use_diffusion);
+  v.get("seed", o.seed);
   {
-    auto b = r.child("backbone");
+    auto b = v.child("backbone");
     auto& ob = o.backbone;
     b.get("stem_rgb_channels", ob.stem_rgb_channels);
     b.get("stem_depth_channels", ob.stem_depth_channels);
@@ -118,14 +139,14 @@ void read_all(Reader& r, ModelOptions& o) {
     b.get("context_head_channels", ob.context_head_channels);
   }
   {
-    auto u = r.child("update");
+    auto u = v.child("update");
     u.get("encoder_channels", o.update.encoder_channels);
     u.get("grad_encoder_channels", o.update.grad_encoder_channels);
     u.get("head_channels", o.update.head_channels);
     u.get("mask_channels", o.update.mask_channels);
   }
   {
-    auto d = r.child("diffusion");
+    auto d = v.child("diffusion");
     auto& od = o.diffusion;
     d.get("train_timesteps", od.train_timesteps);
     d.get("beta_start", od.beta_start);
@@ -149,9 +170,9 @@ void read_all(Reader& r, ModelOptions& o) {
     u.get("dropout", od.unet.dropout);
   }
   {
-    auto s = r.child("spn");
-    s.get("iterations", o.spn.iterations);
-    s.get("neighbors", o.spn.neighbors);
+    auto sp = v.child("spn");
+    sp.get("iterations", o.spn.iterations);
+    sp.get("neighbors", o.spn.neighbors);
   }
 }
 
@@ -175,7 +196,7 @@ ModelOptions model_options_from_string(const std::string& document, const std::s
   }
   {
     Reader reader(root, "", source);
-    read_all(reader, options);
+    visit(reader, options);
   }
   try {
     options.validate();
@@ -200,68 +221,12 @@ ModelOptions resolve_model_options(const std::string& preset_or_path) {
   throw ConfigError("'" + preset_or_path + "' is neither a model preset (paper, small, tiny) nor a file");
 }
 
-std::string model_options_to_json(const ModelOptions& o) {
-  const auto& b = o.backbone;
-  const auto& d = o.diffusion;
-  Json j;
-  j["preset"] = o.preset;
-  j["depth_format"] = to_string(o.depth_format);
-  j["gru_iters"] = o.gru_iters;
-  j["hidden_dim"] = o.hidden_dim;
-  j["context_dim"] = o.context_dim;
-  j["grad_clamp"] = o.grad_clamp;
-  j["use_diffusion"] = o.use_diffusion;
-  j["seed"] = o.seed;
-  j["backbone"] = {
-      {"stem_rgb_channels", b.stem_rgb_channels},
-      {"stem_depth_channels", b.stem_depth_channels},
-      {"stem_channels", b.stem_channels},
-      {"resnet",
-       {{"layer1_blocks", b.resnet.layer1_blocks},
-        {"layer2_channels", b.resnet.layer2_channels},
-        {"layer2_blocks", b.resnet.layer2_blocks}}},
-      {"pvt",
-       {{"embed_dims", b.pvt.embed_dims},
-        {"depths", b.pvt.depths},
-        {"num_heads", b.pvt.num_heads},
-        {"mlp_ratios", b.pvt.mlp_ratios},
-        {"sr_ratios", b.pvt.sr_ratios},
-        {"pos_embed_grid", b.pvt.pos_embed_grid},
-        {"last_stage_has_cls_slot", b.pvt.last_stage_has_cls_slot},
-        {"cbam_ratio", b.pvt.cbam_ratio},
-        {"drop_path_rate", b.pvt.drop_path_rate}}},
-      {"decoder_channels", b.decoder_channels},
-      {"decoder_cbam_ratios", b.decoder_cbam_ratios},
-      {"guide_head_channels", b.guide_head_channels},
-      {"conf_head_channels", b.conf_head_channels},
-      {"depth_head_channels", b.depth_head_channels},
-      {"context_head_channels", b.context_head_channels}};
-  j["update"] = {{"encoder_channels", o.update.encoder_channels},
-                 {"grad_encoder_channels", o.update.grad_encoder_channels},
-                 {"head_channels", o.update.head_channels},
-                 {"mask_channels", o.update.mask_channels}};
-  j["diffusion"] = {{"train_timesteps", d.train_timesteps},
-                    {"beta_start", d.beta_start},
-                    {"beta_end", d.beta_end},
-                    {"sampling_steps", d.sampling_steps},
-                    {"eta", d.eta},
-                    {"init", to_string(d.init)},
-                    {"grid", to_string(d.grid)},
-                    {"condition", to_string(d.condition)},
-                    {"quantile_scope", to_string(d.quantile_scope)},
-                    {"quantile_low", d.quantile_low},
-                    {"quantile_high", d.quantile_high},
-                    {"official_grid_height", d.official_grid_height},
-                    {"official_grid_width", d.official_grid_width},
-                    {"unet",
-                     {{"channels", d.unet.channels},
-                      {"channel_mult", d.unet.channel_mult},
-                      {"num_res_blocks", d.unet.num_res_blocks},
-                      {"attention_level", d.unet.attention_level},
-                      {"groups", d.unet.groups},
-                      {"dropout", d.unet.dropout}}}};
-  j["spn"] = {{"iterations", o.spn.iterations}, {"neighbors", o.spn.neighbors}};
-  return j.dump();
+std::string model_options_to_json(const ModelOptions& options) {
+  Json json = Json::object();
+  Writer writer(json);
+  ModelOptions copy = options;
+  visit(writer, copy);
+  return json.dump();
 }
 
 }  // namespace endoddc::model
