@@ -18,6 +18,15 @@ set(ENDODDC_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH
 
 # ---------------------------------------------------------------------------------------------
 # Dependencies of the ROS-free core.
+# A libtorch chosen with -DTorch_DIR must not be mixed with another one installed system-wide: its
+# TorchConfig searches the default paths before its own for Caffe2 and c10, so point both at it.
+if(Torch_DIR)
+  get_filename_component(endoddc_torch_prefix "${Torch_DIR}/../../.." ABSOLUTE)
+  if(NOT Caffe2_DIR AND EXISTS "${Torch_DIR}/../Caffe2")
+    get_filename_component(Caffe2_DIR "${Torch_DIR}/../Caffe2" ABSOLUTE CACHE)
+  endif()
+  find_library(c10_LIBRARY c10 PATHS "${endoddc_torch_prefix}/lib" NO_DEFAULT_PATH)
+endif()
 find_package(Torch REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(yaml-cpp REQUIRED)
