@@ -126,6 +126,7 @@ TrainingOutput EndoDdcImpl::forward_train(const torch::Tensor& rgb, const torch:
       const auto noise = lrdm_->predict_noise(features.init_depth, hidden_depth, seed);
       out.noise_predicted = noise.predicted;
       out.noise_target = noise.target;
+      // A different stream from the noise pass, so the sampler's noise is independent of its target.
       depth = lrdm_->sample(features.init_depth, hidden_depth, forward.x_T, seed + 1);
     }
     const auto up = to_output_depth(convex_upsample(depth, depth_step.up_mask, kGruDownsampleRate));
