@@ -31,7 +31,7 @@ struct BenchmarkResult {
   std::array<LatencyStats, kStageCount> stages;
   LatencyStats total;
   double peak_host_memory_mb = 0;  ///< peak resident set size of the process
-  double peak_device_memory_mb = -1;  ///< not measured (< 0) on the CPU
+  double peak_device_memory_mb = -1;  ///< peak CUDA tensor memory; < 0 on the CPU (not measured)
   int64_t parameters = 0;
   std::string device_name;
 };

@@ -9,6 +9,10 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#ifdef ENDODDC_WITH_CUDA
+#include <c10/cuda/CUDACachingAllocator.h>
+#endif
+
 #include "endoddc/model/endoddc.h"
 #include "endoddc/model/model_options_io.h"
 
@@ -59,6 +63,27 @@ double peak_rss_mb() {
 }
 
 
+#ifdef ENDODDC_WITH_CUDA
+c10::DeviceIndex cuda_index(const torch::Device& device) { return device.has_index() ? device.index() : 0; }
+#endif
+
+void reset_device_peak(const torch::Device& device) {
+#ifdef ENDODDC_WITH_CUDA
+  if (device.is_cuda()) c10::cuda::CUDACachingAllocator::resetPeakStats(cuda_index(device));
+#endif
+}
+
+// Peak bytes held by tensors (the caching allocator's aggregate statistic), or -1 if not measurable.
+double device_peak_mb(const torch::Device& device) {
+#ifdef ENDODDC_WITH_CUDA
+  if (device.is_cuda()) {
+    const auto stats = c10::cuda::CUDACachingAllocator::getDeviceStats(cuda_index(device));
+    return static_cast<double>(stats.allocated_bytes[0].peak) / (1024.0 * 1024.0);
+  }
+#endif
+  return -1.0;
+}
+
 }  // namespace
 
 BenchmarkResult run_latency_benchmark(const BenchmarkConfig& config) {
@@ -90,6 +115,7 @@ BenchmarkResult run_latency_benchmark(const BenchmarkConfig& config) {
   }
   const auto rgb_d = rgb.to(device, dtype), sparse_d = sparse.to(device, dtype);
 
+  reset_device_peak(device);  // the weights stay counted; the warm-up's transients too
   DeviceStageTimer timer(device);
   ForwardOptions forward;
   forward.observer = &timer;
@@ -110,6 +136,7 @@ BenchmarkResult run_latency_benchmark(const BenchmarkConfig& config) {
   for (std::size_t s = 0; s < kStageCount; ++s) result.stages[s] = summarize(stage_ms[s]);
   result.total = summarize(total_ms);
   result.peak_host_memory_mb = peak_rss_mb();
+  result.peak_device_memory_mb = device_peak_mb(device);
   return result;
 }
 
@@ -153,6 +180,7 @@ std::string benchmark_to_text(const BenchmarkResult& r) {
   out << "  " << std::left << std::setw(12) << "total" << std::right << std::setw(11) << r.total.median_ms
       << std::setw(12) << r.total.p90_ms << "\n";
   out << "  peak host memory " << r.peak_host_memory_mb << " MB\n";
+  if (r.peak_device_memory_mb >= 0) out << "  peak device memory " << r.peak_device_memory_mb << " MB\n";
   return out.str();
 }
 
