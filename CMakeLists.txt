@@ -60,15 +60,30 @@ include(cmake/EndoddcTargets.cmake)
 # ---------------------------------------------------------------------------------------------
 # The ROS-free core: one static library per concept folder, joined by the `endoddc_core` target.
 # Only the core's own include folder is visible to it, so a ROS include fails to compile.
-endoddc_core_component(io        DEPS nlohmann_json::nlohmann_json)
+endoddc_core_component(io        DEPS yaml-cpp nlohmann_json::nlohmann_json)
 endoddc_core_component(diffusion)
-endoddc_core_component(model     DEPS endoddc_core_diffusion endoddc_core_io yaml-cpp nlohmann_json::nlohmann_json)
-if(ENDODDC_WITH_CUDA AND TARGET endoddc_core_model)
-  target_compile_definitions(endoddc_core_model PRIVATE ENDODDC_WITH_CUDA)
-endif()
-endoddc_core_component(train     DEPS endoddc_core_model endoddc_core_io)
 endoddc_core_component(data      DEPS ${OpenCV_LIBS} ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} nlohmann_json::nlohmann_json
                                 INCLUDES ${OpenCV_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+endoddc_core_component(model     DEPS endoddc_core_diffusion endoddc_core_io)
+endoddc_core_component(pipeline  DEPS endoddc_core_model endoddc_core_data endoddc_core_io)
+endoddc_core_component(eval      DEPS endoddc_core_pipeline endoddc_core_data endoddc_core_model endoddc_core_io
+                                ${OpenCV_LIBS} INCLUDES ${OpenCV_INCLUDE_DIRS})
+endoddc_core_component(train     DEPS endoddc_core_eval endoddc_core_pipeline endoddc_core_model
+                                endoddc_core_data endoddc_core_io)
+foreach(component IN ITEMS model pipeline)
+  if(ENDODDC_WITH_CUDA AND TARGET endoddc_core_${component})
+    target_compile_definitions(endoddc_core_${component} PRIVATE ENDODDC_WITH_CUDA)
+  endif()
+endforeach()
+
+# A component may include only the components it declares (and the header-only common/ floor).
+include(cmake/EndoddcLayering.cmake)
+get_property(ENDODDC_LAYERS GLOBAL PROPERTY ENDODDC_LAYERS)
+endoddc_check_layering("${PROJECT_SOURCE_DIR}" layering_violations ${ENDODDC_LAYERS})
+if(layering_violations)
+  list(JOIN layering_violations "\n  " layering_text)
+  message(FATAL_ERROR "endoddc layering violations:\n  ${layering_text}")
+endif()
 
 add_library(endoddc_core INTERFACE)
 target_link_libraries(endoddc_core INTERFACE ${ENDODDC_CORE_COMPONENTS})
@@ -77,7 +92,8 @@ target_link_libraries(endoddc_core INTERFACE ${ENDODDC_CORE_COMPONENTS})
 # links when it needs less than the whole core.
 set(ENDODDC_TOOL_synth_DEPS endoddc_core_data)
 set(ENDODDC_TOOL_convert_DEPS endoddc_core_model endoddc_core_io)
-set(ENDODDC_TOOL_bench_DEPS endoddc_core_model)
+set(ENDODDC_TOOL_bench_DEPS endoddc_core_eval)
+set(ENDODDC_TOOL_evaluate_DEPS endoddc_core_eval)
 endoddc_add_tools()
 
 if(catkin_FOUND)

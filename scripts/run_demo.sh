@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# The main job on the embedded default: build endoddc and complete depth on a synthetic frame with
-# the shipped CPU model (config/model/small.yaml), printing per-stage latency.
-# The ROS demo (nodelet + rosbag replay + rviz) arrives with the nodelet.
+# The main job on the embedded default: build endoddc and run the completion pipeline (what the
+# nodelet runs) on a rendered synthetic frame with the CPU preset (config/model/small.yaml), printing
+# per-stage latency. Until a trained model ships, the network has random weights: this times the
+# pipeline, it does not complete depth usefully. The ROS demo (nodelet + rosbag replay + rviz) and
+# the trained default model arrive with their issues.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${ENDODDC_BUILD_DIR:-$root/build}"

@@ -22,8 +22,15 @@ foreach(source IN LISTS test_sources)
   # test/<component>/<unit>_test.cpp links endoddc_core_<component> (and what it depends on).
   file(RELATIVE_PATH rel "${CMAKE_CURRENT_SOURCE_DIR}" "${source}")
   get_filename_component(folder "${rel}" DIRECTORY)
+  # test/tools/<tool>/*_test.cpp links the tool's library.
+  set(tool "")
+  if(folder MATCHES "^tools/(.+)$")
+    set(tool "${CMAKE_MATCH_1}")
+  endif()
   if(TARGET endoddc_core_${folder})
     set(component endoddc_core_${folder})
+  elseif(tool AND TARGET endoddc_tool_${tool})
+    set(component endoddc_tool_${tool})
   else()
     set(component endoddc_core)
   endif()
@@ -40,3 +47,19 @@ if(TARGET endoddc_convert)
   add_test(NAME convert_list_parameters_cli
     COMMAND bash -c "diff <(\"$<TARGET_FILE:endoddc_convert>\" --list-parameters --preset paper) <(cut -f1,2 \"${ENDODDC_SHARED_DIR}/reference/endoddc_state_dict.tsv\")")
 endif()
+
+# The layering check passes on this tree and rejects an upward include (diffusion naming model/).
+get_property(endoddc_layers GLOBAL PROPERTY ENDODDC_LAYERS)
+string(REPLACE ";" "\\;" endoddc_layers_arg "${endoddc_layers}")
+add_test(NAME layering_check_passes_on_the_tree
+  COMMAND ${CMAKE_COMMAND} "-DROOT=${PROJECT_SOURCE_DIR}" "-DLAYERS=${endoddc_layers_arg}"
+          -P "${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake")
+add_test(NAME layering_check_rejects_an_upward_include
+  COMMAND bash -c "set -e; tree=\$(mktemp -d); trap 'rm -rf \"\$tree\"' EXIT
+    mkdir -p \"\$tree/include/endoddc/diffusion\" \"\$tree/src/core/model\"
+    printf '#include \"endoddc/model/model_options.h\"\\n' > \"\$tree/include/endoddc/diffusion/bad.h\"
+    printf '#include \"endoddc/diffusion/bad.h\"\\n' > \"\$tree/src/core/model/fine.cpp\"
+    if out=\$(\"${CMAKE_COMMAND}\" -DROOT=\"\$tree\" '-DLAYERS=${endoddc_layers_arg}' -P '${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake' 2>&1); then
+      echo 'the check accepted an upward include'; exit 1; fi
+    echo \"\$out\" | grep -q 'include/endoddc/diffusion/bad.h: includes endoddc/model/'
+    if echo \"\$out\" | grep -q 'fine.cpp'; then echo 'a legal include was reported'; exit 1; fi")

@@ -11,7 +11,7 @@ namespace endoddc::data {
 namespace {
 
 double rmse(const torch::Tensor& pred, const torch::Tensor& gt) {
-  const auto m = gt > kMinValidDepthMm;
+  const auto m = gt > kValidDepthThresholdMm;
   return torch::sqrt((pred.masked_select(m) - gt.masked_select(m)).pow(2).mean()).item<double>();
 }
 

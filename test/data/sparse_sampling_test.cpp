@@ -21,7 +21,7 @@ int64_t count(const torch::Tensor& t) { return (t > 0).sum().item<int64_t>(); }
 // Every measurement is at a valid GT pixel and equals the GT there.
 void expect_exact(const torch::Tensor& sparse, const torch::Tensor& gt) {
   const auto m = sparse > 0;
-  EXPECT_TRUE(torch::all(gt.masked_select(m) > kMinValidDepthMm).item<bool>());
+  EXPECT_TRUE(torch::all(gt.masked_select(m) > kValidDepthThresholdMm).item<bool>());
   EXPECT_TRUE(torch::equal(sparse.masked_select(m), gt.masked_select(m)));
   EXPECT_TRUE(torch::all((sparse == 0) | m).item<bool>());
 }

@@ -18,7 +18,7 @@ DdimSampler reference_sampler(double eta = 0.0) { return DdimSampler(NoiseSchedu
 TEST(DdimSampler, MatchesTheReferenceGolden) {
   torch::NoGradGuard no_grad;
   const auto golden = endoddc::test::load_golden("ddim.safetensors");
-  DiffusionUnet unet(model::UnetOptions{});
+  DiffusionUnet unet(diffusion::UnetOptions{});
   endoddc::test::golden_fill(*unet, "lrdm.Unet");
   unet->eval();
   const auto sampler = reference_sampler();

@@ -11,8 +11,8 @@
 namespace endoddc::diffusion {
 namespace {
 
-model::UnetOptions small_options() {
-  model::UnetOptions o;
+diffusion::UnetOptions small_options() {
+  diffusion::UnetOptions o;
   o.channels = 16;
   o.groups = 8;
   o.channel_mult = {1, 2};
@@ -28,7 +28,7 @@ bool has_parameter(torch::nn::Module& m, const std::string& name) {
 TEST(DiffusionUnet, MatchesTheReferenceGolden) {
   torch::NoGradGuard no_grad;
   const auto golden = endoddc::test::load_golden("unet.safetensors");
-  DiffusionUnet unet(model::UnetOptions{});
+  DiffusionUnet unet(diffusion::UnetOptions{});
   endoddc::test::golden_fill(*unet, "lrdm.Unet");
   unet->eval();
   const auto eps = unet->forward(golden.at("in.x"), golden.at("in.t"));
@@ -78,7 +78,7 @@ TEST(DiffusionUnet, AttentionSitsAtTheConfiguredLevelAndInTheMiddle) {
 }
 
 TEST(DiffusionUnet, RejectsSizesOffTheMultiple) {
-  DiffusionUnet unet(model::UnetOptions{});
+  DiffusionUnet unet(diffusion::UnetOptions{});
   EXPECT_EQ(unet->size_multiple(), 8);
   try {
     unet->forward(torch::zeros({1, 2, 16, 20}), torch::zeros({1}));
@@ -115,6 +115,16 @@ TEST(TimestepEmbedding, IsSinThenCosOfGeometricFrequencies) {
   }
   EXPECT_EQ(timestep_embedding(t, 9).size(1), 9);
   EXPECT_EQ(timestep_embedding(t, 9)[1][8].item<double>(), 0.0);
+}
+
+TEST(TimestepEmbedding, ReducedPrecisionTimestepsAreEmbeddedInFloat32) {
+  // 950 is exact in float32; bf16 rounds it to 952, so the embedding must not compute in bf16.
+  const auto t32 = torch::tensor({950.0f, 1.0f});
+  const auto e32 = timestep_embedding(t32, 16);
+  EXPECT_EQ(e32.scalar_type(), torch::kFloat);
+  const auto t_half = torch::tensor({950.0, 1.0}, torch::kHalf);  // fp16 holds 950 exactly
+  EXPECT_TRUE(torch::equal(timestep_embedding(t_half, 16), e32));
+  EXPECT_EQ(torch::tensor({950.0f}).to(torch::kBFloat16).item<float>(), 952.0f);  // why it matters
 }
 
 }  // namespace

@@ -13,9 +13,9 @@
 namespace endoddc::diffusion {
 namespace {
 
-using model::DiffusionCondition;
-using model::DiffusionGrid;
-using model::DiffusionInit;
+using diffusion::DiffusionCondition;
+using diffusion::DiffusionGrid;
+using diffusion::DiffusionInit;
 
 struct TsvRow {
   std::string name;
@@ -44,8 +44,8 @@ std::vector<TsvRow> reference_rows(const std::string& prefix) {
   return rows;
 }
 
-model::DiffusionOptions small_options() {
-  model::DiffusionOptions o;
+diffusion::DiffusionOptions small_options() {
+  diffusion::DiffusionOptions o;
   o.unet.channels = 16;
   o.unet.groups = 8;
   o.unet.channel_mult = {1, 2, 2};
@@ -76,7 +76,7 @@ void zero_unet_output(Lrdm& lrdm) {
 }
 
 TEST(Lrdm, PaperParametersEqualTheReferenceStateDict) {
-  Lrdm lrdm(model::DiffusionOptions{}, 64);
+  Lrdm lrdm(diffusion::DiffusionOptions{}, 64);
   const auto rows = reference_rows("lrdm.");
   ASSERT_EQ(rows.size(), 332u);
   const auto params = lrdm->named_parameters();
@@ -93,7 +93,7 @@ TEST(Lrdm, PaperParametersEqualTheReferenceStateDict) {
 
 TEST(Lrdm, SameSeedSameSampleOtherSeedOtherSample) {
   torch::NoGradGuard no_grad;
-  for (auto init : {DiffusionInit::kNoise, DiffusionInit::kCoarseDepth}) {
+  for (auto init : {diffusion::DiffusionInit::kNoise, diffusion::DiffusionInit::kCoarseDepth}) {
     auto o = small_options();
     o.init = init;
     Lrdm lrdm(o, kHidden);
@@ -110,7 +110,7 @@ TEST(Lrdm, SameSeedSameSampleOtherSeedOtherSample) {
 TEST(Lrdm, NativeGridCropsBackToTheInputSize) {
   torch::NoGradGuard no_grad;
   auto o = small_options();
-  o.grid = DiffusionGrid::kNative;
+  o.grid = diffusion::DiffusionGrid::kNative;
   Lrdm lrdm(o, kHidden);
   EXPECT_EQ(lrdm->unet_grid(57, 76).height(), 60);
   EXPECT_EQ(lrdm->unet_grid(57, 76).width(), 76);
@@ -129,8 +129,8 @@ TEST(Lrdm, NativeGridCropsBackToTheInputSize) {
 TEST(Lrdm, OfficialGridTakesNoiseOnTheFixedGrid) {
   torch::NoGradGuard no_grad;
   auto o = small_options();
-  o.grid = DiffusionGrid::kOfficial;
-  o.init = DiffusionInit::kNoise;
+  o.grid = diffusion::DiffusionGrid::kOfficial;
+  o.init = diffusion::DiffusionInit::kNoise;
   Lrdm lrdm(o, kHidden);
   const auto in = make_inputs(1, 57, 76);
   const auto noise = torch::randn({1, 1, 64, 64});
@@ -143,10 +143,10 @@ TEST(Lrdm, OfficialGridTakesNoiseOnTheFixedGrid) {
 
 TEST(Lrdm, SampleIsTheComposedPipeline) {
   torch::NoGradGuard no_grad;
-  for (auto grid_policy : {DiffusionGrid::kNative, DiffusionGrid::kOfficial}) {
+  for (auto grid_policy : {diffusion::DiffusionGrid::kNative, diffusion::DiffusionGrid::kOfficial}) {
     auto o = small_options();
     o.grid = grid_policy;
-    o.init = DiffusionInit::kNoise;
+    o.init = diffusion::DiffusionInit::kNoise;
     o.official_grid_height = 16;
     o.official_grid_width = 20;
     Lrdm lrdm(o, kHidden);
@@ -167,8 +167,8 @@ TEST(Lrdm, CoarseDepthInitWithAPerfectDenoiserReturnsTheCoarseDepth) {
   // eps = 0 and zero noise: x_T = sqrt(a_t1) x0, DDIM returns x0, de-normalised back to init_depth.
   torch::NoGradGuard no_grad;
   auto o = small_options();
-  o.init = DiffusionInit::kCoarseDepth;
-  o.grid = DiffusionGrid::kNative;
+  o.init = diffusion::DiffusionInit::kCoarseDepth;
+  o.grid = diffusion::DiffusionGrid::kNative;
   Lrdm lrdm(o, kHidden);
   zero_unet_output(lrdm);
   const auto in = make_inputs(2, 13, 18);
@@ -176,7 +176,7 @@ TEST(Lrdm, CoarseDepthInitWithAPerfectDenoiserReturnsTheCoarseDepth) {
   const auto depth = lrdm->sample(in.init_depth, in.hidden, torch::zeros({2, 1, grid.height(), grid.width()}), 0);
   EXPECT_TRUE(torch::allclose(depth, in.init_depth, 1e-4, 1e-3));
   // The same with noise init starts from 0 and lands on the middle of the 2-98 % range.
-  o.init = DiffusionInit::kNoise;
+  o.init = diffusion::DiffusionInit::kNoise;
   Lrdm from_noise(o, kHidden);
   zero_unet_output(from_noise);
   const auto mid = from_noise->sample(in.init_depth, in.hidden, torch::zeros({2, 1, grid.height(), grid.width()}), 0);
@@ -187,14 +187,14 @@ TEST(Lrdm, CoarseDepthInitWithAPerfectDenoiserReturnsTheCoarseDepth) {
 TEST(Lrdm, NoConditionIgnoresTheHiddenState) {
   torch::NoGradGuard no_grad;
   auto o = small_options();
-  o.condition = DiffusionCondition::kNone;
+  o.condition = diffusion::DiffusionCondition::kNone;
   Lrdm lrdm(o, kHidden);
   const auto in = make_inputs(1, 8, 8);
   const auto a = lrdm->sample(in.init_depth, in.hidden, c10::nullopt, 5);
   const auto b = lrdm->sample(in.init_depth, torch::randn_like(in.hidden) * 10, c10::nullopt, 5);
   EXPECT_TRUE(torch::equal(a, b));
   EXPECT_TRUE(torch::equal(lrdm->condition(in.init_depth, in.hidden), torch::zeros_like(in.init_depth)));
-  o.condition = DiffusionCondition::kHidden;
+  o.condition = diffusion::DiffusionCondition::kHidden;
   Lrdm conditioned(o, kHidden);
   EXPECT_FALSE(torch::equal(conditioned->sample(in.init_depth, in.hidden, c10::nullopt, 5),
                             conditioned->sample(in.init_depth, torch::randn_like(in.hidden), c10::nullopt, 5)));
@@ -202,7 +202,7 @@ TEST(Lrdm, NoConditionIgnoresTheHiddenState) {
 
 TEST(Lrdm, GradientsReachEveryParameter) {
   auto o = small_options();
-  o.grid = DiffusionGrid::kNative;
+  o.grid = diffusion::DiffusionGrid::kNative;
   Lrdm lrdm(o, kHidden);
   auto in = make_inputs(2, 7, 9, 3);
   in.init_depth.requires_grad_(true);
@@ -224,7 +224,7 @@ TEST(Lrdm, GradientsReachEveryParameter) {
 
 TEST(Lrdm, NoisePredictionDrawsAntitheticTimesteps) {
   torch::NoGradGuard no_grad;
-  for (auto grid_policy : {DiffusionGrid::kNative, DiffusionGrid::kOfficial}) {
+  for (auto grid_policy : {diffusion::DiffusionGrid::kNative, diffusion::DiffusionGrid::kOfficial}) {
     auto o = small_options();
     o.grid = grid_policy;
     o.official_grid_height = 8;
@@ -251,7 +251,7 @@ TEST(Lrdm, NoisePredictionDrawsAntitheticTimesteps) {
 TEST(Lrdm, NativeNoiseTargetIsTheUnpaddedPartOfThePaddedDraw) {
   torch::NoGradGuard no_grad;
   auto o = small_options();
-  o.grid = DiffusionGrid::kNative;
+  o.grid = diffusion::DiffusionGrid::kNative;
   Lrdm lrdm(o, kHidden);
   const auto in = make_inputs(1, 7, 9);
   const auto prediction = lrdm->predict_noise(in.init_depth, in.hidden, 21);
@@ -279,7 +279,7 @@ TEST(Lrdm, RejectsBadInput) {
   EXPECT_THROW(lrdm->sample(in.init_depth.squeeze(1), in.hidden, c10::nullopt, 0), c10::Error);
   EXPECT_THROW(Lrdm(small_options(), 0), std::invalid_argument);
   auto o = small_options();
-  o.grid = DiffusionGrid::kOfficial;
+  o.grid = diffusion::DiffusionGrid::kOfficial;
   o.official_grid_height = 6;  // not a multiple of 4
   EXPECT_THROW(Lrdm(o, kHidden), std::invalid_argument);
 }

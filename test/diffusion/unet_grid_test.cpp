@@ -8,7 +8,7 @@
 namespace endoddc::diffusion {
 namespace {
 
-using model::DiffusionGrid;
+using diffusion::DiffusionGrid;
 
 // value = row * 1000 + column, so a resampled map tells which source pixel each position came from.
 torch::Tensor index_map(int64_t h, int64_t w) {
@@ -21,7 +21,7 @@ torch::Tensor index_map(int64_t h, int64_t w) {
 int64_t nearest_source(int64_t dst, int64_t src_size, int64_t dst_size) { return dst * src_size / dst_size; }
 
 TEST(UnetGrid, OfficialGridIsALegacyNearestRoundTrip) {
-  const UnetGrid grid(DiffusionGrid::kOfficial, 57, 76, 8, 64, 64);
+  const UnetGrid grid(diffusion::DiffusionGrid::kOfficial, 57, 76, 8, 64, 64);
   EXPECT_EQ(grid.height(), 64);
   EXPECT_EQ(grid.width(), 64);
   const auto native = index_map(57, 76);
@@ -53,7 +53,7 @@ TEST(UnetGrid, OfficialGridIsALegacyNearestRoundTrip) {
 }
 
 TEST(UnetGrid, NativeGridReplicatePadsAndCropsBackExactly) {
-  const UnetGrid grid(DiffusionGrid::kNative, 57, 76, 8, 64, 64);
+  const UnetGrid grid(diffusion::DiffusionGrid::kNative, 57, 76, 8, 64, 64);
   EXPECT_EQ(grid.height(), 64);
   EXPECT_EQ(grid.width(), 80);
   torch::manual_seed(1);
@@ -71,7 +71,7 @@ TEST(UnetGrid, NativeGridReplicatePadsAndCropsBackExactly) {
 }
 
 TEST(UnetGrid, NativeGridLeavesAlignedSizesAlone) {
-  const UnetGrid grid(DiffusionGrid::kNative, 64, 80, 8, 64, 64);
+  const UnetGrid grid(diffusion::DiffusionGrid::kNative, 64, 80, 8, 64, 64);
   EXPECT_EQ(grid.height(), 64);
   EXPECT_EQ(grid.width(), 80);
   const auto x = torch::randn({1, 1, 64, 80});
@@ -79,15 +79,15 @@ TEST(UnetGrid, NativeGridLeavesAlignedSizesAlone) {
 }
 
 TEST(UnetGrid, OfficialGridKeepsMatchingSizes) {
-  const UnetGrid grid(DiffusionGrid::kOfficial, 64, 64, 8, 64, 64);
+  const UnetGrid grid(diffusion::DiffusionGrid::kOfficial, 64, 64, 8, 64, 64);
   const auto x = torch::randn({1, 1, 64, 64});
   EXPECT_TRUE(torch::equal(grid.to_native(grid.to_grid(x)), x));
 }
 
 TEST(UnetGrid, RejectsBadSizes) {
-  EXPECT_THROW(UnetGrid(DiffusionGrid::kOfficial, 57, 76, 8, 60, 64), std::invalid_argument);
-  EXPECT_THROW(UnetGrid(DiffusionGrid::kNative, 0, 76, 8, 64, 64), std::invalid_argument);
-  const UnetGrid grid(DiffusionGrid::kNative, 57, 76, 8, 64, 64);
+  EXPECT_THROW(UnetGrid(diffusion::DiffusionGrid::kOfficial, 57, 76, 8, 60, 64), std::invalid_argument);
+  EXPECT_THROW(UnetGrid(diffusion::DiffusionGrid::kNative, 0, 76, 8, 64, 64), std::invalid_argument);
+  const UnetGrid grid(diffusion::DiffusionGrid::kNative, 57, 76, 8, 64, 64);
   EXPECT_THROW(grid.to_grid(torch::zeros({1, 1, 56, 76})), c10::Error);
   EXPECT_THROW(grid.to_native(torch::zeros({1, 1, 57, 76})), c10::Error);
 }

@@ -127,7 +127,7 @@ TEST(LoadStateDict, RoundTripThroughASafetensorsFile) {
   const std::string path = folder + "/outer.safetensors";
   Outer source;
   randomize(*source, 3);
-  save_weights(path, *source, {{kModelOptionsMetadataKey, R"({"width": 3})"}});
+  save_weights(path, *source, {{"model_options", R"({"width": 3})"}});
   const TensorFile file = read_safetensors(path);
   EXPECT_EQ(file.names, kOuterStateDictNames);
   EXPECT_EQ(file.metadata.at("model_options"), R"({"width": 3})");

@@ -1,6 +1,8 @@
 // Behaviour of the assembled model: determinism, input sizes, switches, the paper-size forward.
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include "endoddc/model/endoddc.h"
 
 namespace endoddc::model {
@@ -42,7 +44,7 @@ TEST(EndoDdcBehaviour, SameInputAndSeedGiveBitIdenticalDepth) {
 }
 
 TEST(EndoDdcBehaviour, WorksAtPaperAndReferenceSizesInBothGrids) {
-  for (auto grid : {DiffusionGrid::kNative, DiffusionGrid::kOfficial}) {
+  for (auto grid : {diffusion::DiffusionGrid::kNative, diffusion::DiffusionGrid::kOfficial}) {
     auto options = preset("tiny");
     options.diffusion.grid = grid;
     auto model = make_model(options);
@@ -98,18 +100,27 @@ TEST(EndoDdcBehaviour, SparseDepthIsReinjectedBySpn) {
   EXPECT_LT(after, before);
 }
 
+// Counts the stage boundaries the network reports; every begin must be closed by its end.
+class StageCounter : public StageObserver {
+ public:
+  void begin(Stage stage) override { ++begun[static_cast<std::size_t>(stage)]; }
+  void end(Stage stage) override { ++ended[static_cast<std::size_t>(stage)]; }
+  std::array<int, kStageCount> begun{}, ended{};
+};
+
 TEST(EndoDdcBehaviour, PaperPresetRunsOneFullForwardAt256x320) {
   auto model = make_model(preset("paper"));
   const auto in = make_inputs(256, 320);
-  DeviceStageTimer timer(torch::kCPU);
+  StageCounter stages;
   ForwardOptions forward;
-  forward.observer = &timer;
+  forward.observer = &stages;
   const auto out = model->infer(in.rgb, in.sparse_mm, forward);
   EXPECT_EQ(out.depth_mm.sizes(), (std::vector<int64_t>{1, 1, 256, 320}));
   EXPECT_TRUE(torch::isfinite(out.depth_mm).all().item<bool>());
-  for (std::size_t s = 0; s < kStageCount; ++s) {
-    EXPECT_GT(timer.milliseconds()[s], 0.0) << stage_name(static_cast<Stage>(s));
-  }
+  // Inference: one backbone, one GRU block per iteration, one diffusion, upsampling and SPN once.
+  const std::array<int, kStageCount> expected{1, static_cast<int>(model->options().gru_iters), 1, 1, 1};
+  EXPECT_EQ(stages.begun, expected);
+  EXPECT_EQ(stages.ended, expected);
 }
 
 }  // namespace

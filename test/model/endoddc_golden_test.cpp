@@ -14,8 +14,8 @@ TEST(EndoDdcGolden, ReferenceForwardAt228x304) {
   const auto g = test::load_golden("endoddc_full.safetensors");
   // The shipped configuration for reference parity.
   const auto options = load_model_options(test::source_dir() + "/config/model/paper_official.yaml");
-  ASSERT_EQ(options.diffusion.grid, DiffusionGrid::kOfficial);
-  ASSERT_EQ(options.diffusion.init, DiffusionInit::kNoise);
+  ASSERT_EQ(options.diffusion.grid, diffusion::DiffusionGrid::kOfficial);
+  ASSERT_EQ(options.diffusion.init, diffusion::DiffusionInit::kNoise);
   EndoDdc model(options);
   test::golden_fill(*model, "");
   {

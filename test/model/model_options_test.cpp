@@ -30,24 +30,24 @@ TEST(ModelOptions, YamlOverridesThePreset) {
   EXPECT_EQ(o.preset, "small");
   EXPECT_EQ(o.hidden_dim, preset("small").hidden_dim);
   EXPECT_EQ(o.gru_iters, 3);
-  EXPECT_EQ(o.diffusion.grid, DiffusionGrid::kOfficial);
-  EXPECT_EQ(o.diffusion.init, DiffusionInit::kNoise);
+  EXPECT_EQ(o.diffusion.grid, diffusion::DiffusionGrid::kOfficial);
+  EXPECT_EQ(o.diffusion.init, diffusion::DiffusionInit::kNoise);
   EXPECT_EQ(o.diffusion.sampling_steps, 5);
 }
 
 TEST(ModelOptions, JsonRoundTripKeepsEveryField) {
   auto o = preset("tiny");
   o.depth_format = DepthFormat::kExp;
-  o.diffusion.quantile_scope = QuantileScope::kBatch;
-  o.diffusion.condition = DiffusionCondition::kNone;
+  o.diffusion.quantile_scope = diffusion::QuantileScope::kBatch;
+  o.diffusion.condition = diffusion::DiffusionCondition::kNone;
   o.backbone.pvt.embed_dims = {16, 32, 48, 64};
   o.seed = 99;
   const auto json = model_options_to_json(o);
   const auto back = model_options_from_string(json, "round trip");
   EXPECT_EQ(model_options_to_json(back), json);
   EXPECT_EQ(back.depth_format, DepthFormat::kExp);
-  EXPECT_EQ(back.diffusion.quantile_scope, QuantileScope::kBatch);
-  EXPECT_EQ(back.diffusion.condition, DiffusionCondition::kNone);
+  EXPECT_EQ(back.diffusion.quantile_scope, diffusion::QuantileScope::kBatch);
+  EXPECT_EQ(back.diffusion.condition, diffusion::DiffusionCondition::kNone);
   EXPECT_EQ(back.backbone.pvt.embed_dims, (std::array<int64_t, 4>{16, 32, 48, 64}));
   EXPECT_EQ(back.diffusion.unet.channel_mult, o.diffusion.unet.channel_mult);
   EXPECT_EQ(back.seed, 99u);

@@ -16,7 +16,7 @@ std::string temp_path(const std::string& name) {
 
 TEST(ModelWeights, RoundTripGivesTheSameDepth) {
   auto options = preset("tiny");
-  options.diffusion.grid = DiffusionGrid::kOfficial;
+  options.diffusion.grid = diffusion::DiffusionGrid::kOfficial;
   options.seed = 5;
   torch::manual_seed(11);
   EndoDdc original(options);

@@ -2,7 +2,7 @@
 //
 // Every pattern takes the ground truth gt_depth_mm [1,H,W] float32 (mm, 0 = invalid; any device,
 // computed on the CPU) and returns sparse depth [1,H,W] float32 on the same device: the GT value
-// at measured pixels, 0 elsewhere. Only valid GT pixels (value > kMinValidDepthMm) are ever
+// at measured pixels, 0 elsewhere. Only valid GT pixels (value > kValidDepthThresholdMm, common/depth_constants.h) are ever
 // measured, so without noise every non-zero output equals the GT exactly. All randomness comes
 // from the Rng passed in. Tensor contract violations throw c10::Error; bad options throw
 // DataError("<options struct>", ...).
@@ -13,13 +13,11 @@
 
 #include <torch/torch.h>
 
+#include "endoddc/common/depth_constants.h"
 #include "endoddc/data/depth_sample.h"
 #include "endoddc/data/random.h"
 
 namespace endoddc::data {
-
-/// GT pixels at or below this depth are invalid (NETWORK.md §12.4 and §12.5).
-inline constexpr double kMinValidDepthMm = 1e-4;
 
 /// The reference protocol (NETWORK.md §12.4): a uniformly random permutation of the valid pixels,
 /// of which the first `count` are kept (all of them if fewer are valid).

@@ -7,7 +7,7 @@
 #include <torch/torch.h>
 
 #include "endoddc/diffusion/unet_blocks.h"
-#include "endoddc/model/model_options.h"
+#include "endoddc/diffusion/diffusion_options.h"
 
 namespace endoddc::diffusion {
 
@@ -75,7 +75,7 @@ TORCH_MODULE(UnetMid);
 /// by groups.
 class DiffusionUnetImpl : public torch::nn::Module {
  public:
-  explicit DiffusionUnetImpl(const model::UnetOptions& options, int64_t in_channels = 2,
+  explicit DiffusionUnetImpl(const diffusion::UnetOptions& options, int64_t in_channels = 2,
                              int64_t out_channels = 1);
 
   /// x [B, in_channels, H, W] (the reference feeds cat([condition, x_t], 1)), t [B] float timesteps
@@ -89,7 +89,7 @@ class DiffusionUnetImpl : public torch::nn::Module {
   int64_t in_channels() const { return in_channels_; }
 
  private:
-  model::UnetOptions options_;
+  diffusion::UnetOptions options_;
   int64_t levels_;
   int64_t in_channels_;
   TimestepEmbedder temb_{nullptr};

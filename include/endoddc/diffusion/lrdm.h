@@ -10,7 +10,7 @@
 #include "endoddc/diffusion/diffusion_unet.h"
 #include "endoddc/diffusion/quantile_normalization.h"
 #include "endoddc/diffusion/unet_grid.h"
-#include "endoddc/model/model_options.h"
+#include "endoddc/diffusion/diffusion_options.h"
 
 namespace endoddc::diffusion {
 
@@ -33,7 +33,7 @@ class LrdmImpl : public torch::nn::Module {
  public:
   /// Throws std::invalid_argument for inconsistent options (see DiffusionUnet, NoiseSchedule,
   /// DdimSampler, UnetGrid) or hidden_dim < 1.
-  LrdmImpl(const model::DiffusionOptions& options, int64_t hidden_dim);
+  LrdmImpl(const diffusion::DiffusionOptions& options, int64_t hidden_dim);
 
   /// The refined depth [B, 1, h, w] from
   ///   init_depth [B, 1, h, w]   the backbone's coarse depth (quantile source, and x0 for kCoarseDepth),
@@ -71,14 +71,14 @@ class LrdmImpl : public torch::nn::Module {
   /// The normalised condition c_n [B, 1, h, w] on the native grid (zeros like init_depth for kNone).
   torch::Tensor condition(const torch::Tensor& init_depth, const torch::Tensor& hidden);
 
-  const model::DiffusionOptions& options() const { return options_; }
+  const diffusion::DiffusionOptions& options() const { return options_; }
   const DdimSampler& sampler() const { return sampler_; }
   DiffusionUnet& unet() { return unet_; }
 
  private:
   void check_inputs(const torch::Tensor& init_depth, const torch::Tensor& hidden) const;
 
-  model::DiffusionOptions options_;
+  diffusion::DiffusionOptions options_;
   int64_t hidden_dim_;
   DdimSampler sampler_;
   DiffusionUnet unet_{nullptr};

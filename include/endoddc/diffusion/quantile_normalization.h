@@ -3,7 +3,7 @@
 
 #include <torch/torch.h>
 
-#include "endoddc/model/model_options.h"
+#include "endoddc/diffusion/diffusion_options.h"
 
 namespace endoddc::diffusion {
 
@@ -22,9 +22,10 @@ struct QuantileRange {
 /// Quantiles of `x` ([B, ...], floating point, any device) with torch::quantile's linear
 /// interpolation, q_low < q_high in [0, 1]. kSample takes them over each sample's elements, kBatch
 /// over the flattened tensor, batch included (the reference; equal to kSample at B = 1).
-/// Half/bfloat16 maps are sorted in float32 and the range is returned in the map's dtype.
+/// Half/bfloat16 maps are sorted in float32; the range is returned in the map's dtype, except under
+/// autocast, where it stays float32 so the normalisation around the UNet computes in float32.
 /// Differentiable. TORCH_CHECK on an empty or non-floating tensor or bad quantile levels.
-QuantileRange quantile_range(const torch::Tensor& x, double q_low, double q_high, model::QuantileScope scope);
+QuantileRange quantile_range(const torch::Tensor& x, double q_low, double q_high, diffusion::QuantileScope scope);
 
 /// ((x - low) / max(high - low, kMinQuantileSpan) - 0.5) * 2: low maps to -1, high to +1, no clipping.
 /// `x` is [B, ...]; the range is [B] or [1] (broadcast over the other dimensions).

@@ -7,6 +7,10 @@
 
 namespace endoddc::diffusion {
 
+/// An independent seed for stream `stream` of `seed` (SplitMix64 of both): seeds derived for
+/// different streams, or from consecutive seeds, are unrelated.
+uint64_t derive_seed(uint64_t seed, uint64_t stream);
+
 /// A CPU generator seeded with `seed` (the only generator kind the diffusion draws from, so a seed
 /// gives the same numbers on the CPU and on any accelerator).
 torch::Generator make_cpu_generator(uint64_t seed);

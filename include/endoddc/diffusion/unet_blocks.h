@@ -19,7 +19,10 @@ torch::Tensor swish(const torch::Tensor& x);
 
 /// Sinusoidal embedding of float timesteps t [B] -> [B, dim] = [sin(t f), cos(t f)] with
 /// f_k = exp(-k ln(10000) / (dim/2 - 1)), k < dim/2 (a zero column is appended for odd dim).
-/// Computed in t's dtype on t's device. TORCH_CHECK: t is 1-D and floating, dim >= 4.
+/// Computed on t's device in float32 for any narrower t (bf16 cannot even represent t = 950: it
+/// rounds to 952) and in float64 for float64 t, outside any autocast region; the result has that
+/// dtype.
+/// TORCH_CHECK: t is 1-D and floating, dim >= 4.
 torch::Tensor timestep_embedding(const torch::Tensor& t, int64_t dim);
 
 /// Pre-activation residual block with a timestep projection:

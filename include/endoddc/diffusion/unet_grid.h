@@ -6,7 +6,7 @@
 
 #include <torch/torch.h>
 
-#include "endoddc/model/model_options.h"
+#include "endoddc/diffusion/diffusion_options.h"
 
 namespace endoddc::diffusion {
 
@@ -19,10 +19,10 @@ class UnetGrid {
   /// native_height/width: the map size (h x w); multiple: 2^(levels-1) of the UNet;
   /// official_height/width: the fixed grid (must be multiples of `multiple`).
   /// Throws std::invalid_argument for non-positive sizes or an official grid off the multiple.
-  UnetGrid(model::DiffusionGrid policy, int64_t native_height, int64_t native_width, int64_t multiple,
+  UnetGrid(diffusion::DiffusionGrid policy, int64_t native_height, int64_t native_width, int64_t multiple,
            int64_t official_height, int64_t official_width);
 
-  model::DiffusionGrid policy() const { return policy_; }
+  diffusion::DiffusionGrid policy() const { return policy_; }
   int64_t native_height() const { return native_height_; }
   int64_t native_width() const { return native_width_; }
   /// Size of the grid the UNet runs on.
@@ -35,7 +35,7 @@ class UnetGrid {
   torch::Tensor to_native(const torch::Tensor& grid) const;
 
  private:
-  model::DiffusionGrid policy_;
+  diffusion::DiffusionGrid policy_;
   int64_t native_height_;
   int64_t native_width_;
   int64_t height_;

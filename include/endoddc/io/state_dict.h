@@ -14,9 +14,6 @@
 
 namespace endoddc::io {
 
-/// Metadata key under which a weights file stores the model's ModelOptions as JSON.
-constexpr const char* kModelOptionsMetadataKey = "model_options";
-
 /// Thrown by a strict load_state_dict whose file does not match the module; what() is the summary.
 class WeightsError : public std::runtime_error {
  public:

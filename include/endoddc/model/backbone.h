@@ -16,8 +16,8 @@ struct BackboneOutput {
   torch::Tensor context;     // [B,hidden+context,H/4,W/4] raw GRU context
 };
 
-/// Input: ImageNet-normalised rgb [B,3,H,W] and raw sparse depth [B,1,H,W] (mm, 0 = missing), float.
-/// H and W multiples of 32 avoid every decoder resize; any size >= 32 works (sizes floor per stage).
+/// Input: ImageNet-normalised rgb [B,3,H,W] and raw sparse depth [B,1,H,W] (mm, 0 = missing), in the
+/// model's dtype and on its device, sizes as input_rules.h (check_network_inputs; c10::Error otherwise).
 class BackboneImpl : public torch::nn::Module {
  public:
   explicit BackboneImpl(const ModelOptions& options);

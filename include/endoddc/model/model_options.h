@@ -10,31 +10,12 @@
 #include <string>
 #include <vector>
 
+#include "endoddc/diffusion/diffusion_options.h"
+
 namespace endoddc::model {
 
 /// How the network represents depth between the GRU and the output (NETWORK.md §8).
 enum class DepthFormat { kLinear, kExp };
-/// Where the DDIM sampler starts (DESIGN.md §3).
-enum class DiffusionInit {
-  kCoarseDepth,  ///< the paper: x_T = forward-diffused normalised backbone depth
-  kNoise,        ///< the reference code: x_T ~ N(0, I)
-};
-/// The grid the diffusion UNet runs on (NETWORK.md §9.2).
-enum class DiffusionGrid {
-  kNative,    ///< 1/4 resolution, padded on the right/bottom to a multiple of 8
-  kOfficial,  ///< nearest resize to a fixed grid (64x64) and back, as the reference code
-};
-/// What conditions the UNet.
-enum class DiffusionCondition {
-  kHidden,  ///< 1x1 projection of the depth-GRU hidden state (the reference)
-  kNone,    ///< a zero condition map (the paper's "w/o Depth Grad" ablation)
-};
-/// Over which elements the 2%/98% quantiles of the normalisation are taken.
-enum class QuantileScope {
-  kSample,  ///< per sample (identical to the reference at B = 1)
-  kBatch,   ///< over the whole batch, as the reference code
-};
-
 /// ResNet-style convolutional head of the hybrid encoder (torchvision resnet34 layer1/layer2).
 struct ResnetHeadOptions {
   int64_t layer1_blocks = 3;      ///< BasicBlocks at full resolution
@@ -82,34 +63,6 @@ struct UpdateBlockOptions {
   int64_t mask_channels = 256;         ///< convex-mask head hidden width
 };
 
-/// Noise-prediction UNet (ermongroup DDIM style, NETWORK.md §6.4).
-struct UnetOptions {
-  int64_t channels = 64;
-  std::vector<int64_t> channel_mult{1, 1, 2, 4};
-  int64_t num_res_blocks = 2;
-  int64_t attention_level = 2;  ///< the one level with attention (besides the mid block)
-  int64_t groups = 32;          ///< GroupNorm groups (eps 1e-6)
-  double dropout = 0.0;
-};
-
-/// Conditional DDIM refinement (`lrdm`, NETWORK.md §6).
-struct DiffusionOptions {
-  int64_t train_timesteps = 1000;
-  double beta_start = 1e-4;
-  double beta_end = 2e-2;
-  int64_t sampling_steps = 20;
-  double eta = 0.0;
-  DiffusionInit init = DiffusionInit::kCoarseDepth;
-  DiffusionGrid grid = DiffusionGrid::kNative;
-  DiffusionCondition condition = DiffusionCondition::kHidden;
-  QuantileScope quantile_scope = QuantileScope::kSample;
-  double quantile_low = 0.02;
-  double quantile_high = 0.98;
-  int64_t official_grid_height = 64;
-  int64_t official_grid_width = 64;
-  UnetOptions unet;
-};
-
 /// DySPN refinement (`prop_layer`, NETWORK.md §7).
 struct SpnOptions {
   int64_t iterations = 6;
@@ -126,9 +79,12 @@ struct ModelOptions {
   double grad_clamp = 1.0;   ///< |G| bound of the gradient GRU
   bool use_diffusion = true;
   uint64_t seed = 43;        ///< seeds the diffusion noise at inference
+  /// The input size the model is trained at: the pipeline's default network size.
+  int64_t input_height = 256;
+  int64_t input_width = 320;
   BackboneOptions backbone;
   UpdateBlockOptions update;
-  DiffusionOptions diffusion;
+  diffusion::DiffusionOptions diffusion;
   SpnOptions spn;
 
   /// Throws std::invalid_argument naming the first inconsistent field.
@@ -141,15 +97,7 @@ std::vector<std::string> preset_names();
 ModelOptions preset(const std::string& name);
 
 const char* to_string(DepthFormat v);
-const char* to_string(DiffusionInit v);
-const char* to_string(DiffusionGrid v);
-const char* to_string(DiffusionCondition v);
-const char* to_string(QuantileScope v);
-/// Parse the lower-case names printed by to_string; throw std::invalid_argument otherwise.
+/// Parses the lower-case names printed by to_string; throws std::invalid_argument otherwise.
 DepthFormat parse_depth_format(const std::string& s);
-DiffusionInit parse_diffusion_init(const std::string& s);
-DiffusionGrid parse_diffusion_grid(const std::string& s);
-DiffusionCondition parse_diffusion_condition(const std::string& s);
-QuantileScope parse_quantile_scope(const std::string& s);
 
 }  // namespace endoddc::model

@@ -1,20 +1,19 @@
 // Reading and writing ModelOptions: YAML files in config/model/ and the JSON kept in weight files.
 //
-// One schema for both (JSON is valid YAML): an optional `preset` names the starting point, every
+// One schema for both through io/options_document.h (JSON is valid YAML): an optional `preset` names the starting point, every
 // other key overrides one field. Unknown keys are errors, so a typo never passes silently.
 #pragma once
 
 #include <string>
 
+#include "endoddc/io/config_error.h"
 #include "endoddc/model/model_options.h"
 
 namespace endoddc::model {
 
-/// Thrown for unreadable files, malformed documents, unknown keys and invalid values.
-class ConfigError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+/// Unreadable files, malformed documents, unknown keys and invalid values: the one configuration
+/// error of every options document.
+using io::ConfigError;
 
 /// Parses a YAML or JSON document; the result is validated. `source` names it in messages.
 ModelOptions model_options_from_string(const std::string& document, const std::string& source = "<string>");

@@ -8,8 +8,11 @@
 
 namespace endoddc::model {
 
+/// Metadata key under which a weights file stores the model's ModelOptions as JSON.
+inline constexpr const char* kModelOptionsMetadataKey = "model_options";
+
 /// Writes the model's tensors (reference names) and its options as JSON (metadata key
-/// io::kModelOptionsMetadataKey), atomically.
+/// kModelOptionsMetadataKey), atomically.
 void save_model(const std::string& path, EndoDdc& model);
 
 /// The ModelOptions stored in a weights file. Throws io::TensorFileError if the file is unreadable
@@ -25,9 +28,5 @@ struct LoadedModel {
 /// bare weights, e.g. converted from a PyTorch checkpoint) and loads its tensors by name.
 /// Strict: any missing, unexpected or mis-shaped tensor throws io::WeightsError naming them.
 LoadedModel load_model(const std::string& path, const ModelOptions* options_override = nullptr);
-
-/// The `endoddc_convert --list-parameters` text for a preset name or model YAML file: one
-/// `name<TAB>[d0, d1, ...]` line per parameter and buffer, in reference state_dict order.
-std::string list_model_parameters(const std::string& preset_or_path);
 
 }  // namespace endoddc::model

@@ -19,7 +19,7 @@ torch::Tensor cpu_depth(const torch::Tensor& depth, const char* what) {
   return depth.to(torch::kCPU, torch::kFloat32).contiguous();
 }
 
-bool valid(float v) { return v > kMinValidDepthMm; }
+bool valid(float v) { return v > kValidDepthThresholdMm; }
 
 // Measures pixel (x, y) into out if the GT there is valid.
 void measure(const float* gt, float* out, int64_t w, int64_t x, int64_t y) {

@@ -33,7 +33,8 @@ torch::Tensor DdimSampler::sample(const NoisePredictor& predictor, const torch::
     const int64_t t_next = i + 1 < timesteps_.size() ? timesteps_[i + 1] : -1;
     const float a = schedule_.alpha_bar(t);
     const float a_next = schedule_.alpha_bar(t_next);
-    const auto t_batch = torch::full({batch}, static_cast<double>(t), x.options());  // [B]
+    // Timesteps stay float32 whatever x's dtype (bf16 would round 950 to 952).
+    const auto t_batch = torch::full({batch}, static_cast<double>(t), x.options().dtype(torch::kFloat));  // [B]
     const auto eps = predictor(torch::cat({condition, x}, 1), t_batch);           // [B, C_x, H, W]
     TORCH_CHECK(eps.sizes() == x.sizes(), "DdimSampler: predictor returned ", eps.sizes(), " for x of ",
                 x.sizes());

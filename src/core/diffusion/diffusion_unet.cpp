@@ -4,6 +4,8 @@
 #include <string>
 #include <utility>
 
+#include "endoddc/common/autocast_state.h"
+
 namespace endoddc::diffusion {
 namespace {
 
@@ -11,7 +13,7 @@ void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("DiffusionUnet: " + what);
 }
 
-void validate(const model::UnetOptions& o, int64_t in_channels, int64_t out_channels) {
+void validate(const diffusion::UnetOptions& o, int64_t in_channels, int64_t out_channels) {
   require(!o.channel_mult.empty(), "channel_mult must not be empty");
   require(o.channels > 0 && o.num_res_blocks >= 1 && o.groups >= 1, "channels, num_res_blocks and groups must be positive");
   require(in_channels > 0 && out_channels > 0, "in/out channels must be positive");
@@ -40,7 +42,9 @@ TimestepEmbedderImpl::TimestepEmbedderImpl(int64_t channels, int64_t temb_channe
 }
 
 torch::Tensor TimestepEmbedderImpl::forward(const torch::Tensor& t) {
-  auto h = dense_[0]->as<torch::nn::Linear>()->forward(timestep_embedding(t, channels_));
+  const auto& dense0 = dense_[0]->as<torch::nn::Linear>();
+  // The float32 embedding enters the layers in their dtype (autocast narrows it itself).
+  auto h = dense0->forward(timestep_embedding(t, channels_).to(dense0->weight.scalar_type()));
   return dense_[1]->as<torch::nn::Linear>()->forward(swish(h));
 }
 
@@ -81,7 +85,7 @@ torch::Tensor UnetMidImpl::forward(const torch::Tensor& x, const torch::Tensor& 
   return block_2_->forward(attn_1_->forward(block_1_->forward(x, temb)), temb);
 }
 
-DiffusionUnetImpl::DiffusionUnetImpl(const model::UnetOptions& options, int64_t in_channels, int64_t out_channels)
+DiffusionUnetImpl::DiffusionUnetImpl(const diffusion::UnetOptions& options, int64_t in_channels, int64_t out_channels)
     : options_(options), levels_(0), in_channels_(in_channels) {
   validate(options, in_channels, out_channels);
   levels_ = static_cast<int64_t>(options.channel_mult.size());
@@ -165,7 +169,7 @@ torch::Tensor DiffusionUnetImpl::forward(const torch::Tensor& x, const torch::Te
     }
     if (up->has_resample()) h = up->resample_forward(h);
   }
-  return conv_out_->forward(swish(norm_out_->forward(h)));
+  return conv_out_->forward(swish(forward_in_weight_dtype(norm_out_, h)));
 }
 
 }  // namespace endoddc::diffusion

@@ -16,7 +16,7 @@ int64_t checked_hidden_dim(int64_t hidden_dim) {
 
 }  // namespace
 
-LrdmImpl::LrdmImpl(const model::DiffusionOptions& options, int64_t hidden_dim)
+LrdmImpl::LrdmImpl(const diffusion::DiffusionOptions& options, int64_t hidden_dim)
     : options_(options),
       hidden_dim_(checked_hidden_dim(hidden_dim)),
       sampler_(NoiseSchedule(options.train_timesteps, options.beta_start, options.beta_end), options.sampling_steps,
@@ -49,7 +49,7 @@ void LrdmImpl::check_inputs(const torch::Tensor& init_depth, const torch::Tensor
 
 torch::Tensor LrdmImpl::condition(const torch::Tensor& init_depth, const torch::Tensor& hidden) {
   check_inputs(init_depth, hidden);
-  if (options_.condition == model::DiffusionCondition::kNone) return torch::zeros_like(init_depth);
+  if (options_.condition == diffusion::DiffusionCondition::kNone) return torch::zeros_like(init_depth);
   const auto projected = conv1x1_->forward(hidden);  // [B, 1, h, w]
   return normalize(projected, quantile_range(projected, options_.quantile_low, options_.quantile_high,
                                              options_.quantile_scope));
@@ -77,17 +77,17 @@ torch::Tensor LrdmImpl::sample(const torch::Tensor& init_depth, const torch::Ten
                 "Lrdm::sample: initial noise must be [", batch, ", 1, H, W], got ", noise.sizes());
     const bool on_grid = noise.size(2) == grid.height() && noise.size(3) == grid.width();
     const bool native_size = noise.size(2) == grid.native_height() && noise.size(3) == grid.native_width();
-    if (!on_grid && native_size && grid.policy() == model::DiffusionGrid::kNative) noise = grid.to_grid(noise);
-    TORCH_CHECK(on_grid || (native_size && grid.policy() == model::DiffusionGrid::kNative),
+    if (!on_grid && native_size && grid.policy() == diffusion::DiffusionGrid::kNative) noise = grid.to_grid(noise);
+    TORCH_CHECK(on_grid || (native_size && grid.policy() == diffusion::DiffusionGrid::kNative),
                 "Lrdm::sample: initial noise must be on the UNet grid [", batch, ", 1, ", grid.height(), ", ",
-                grid.width(), "]", grid.policy() == model::DiffusionGrid::kNative ? " or the native grid" : "",
+                grid.width(), "]", grid.policy() == diffusion::DiffusionGrid::kNative ? " or the native grid" : "",
                 ", got ", initial_noise->sizes());
   } else {
     noise = seeded_standard_normal({batch, 1, grid.height(), grid.width()}, generator, init_depth.options());
   }
 
   torch::Tensor x_T = noise;
-  if (options_.init == model::DiffusionInit::kCoarseDepth) {
+  if (options_.init == diffusion::DiffusionInit::kCoarseDepth) {
     const float a = sampler_.schedule().alpha_bar(sampler_.timesteps().front());
     const auto coarse_grid = grid.to_grid(normalize(init_depth, depth_range));
     x_T = coarse_grid * std::sqrt(a) + noise * std::sqrt(1.0f - a);
@@ -118,12 +118,12 @@ NoisePrediction LrdmImpl::predict_noise(const torch::Tensor& init_depth, const t
   const auto drawn = seeded_randint(0, steps, batch / 2 + 1, generator);
   const auto timesteps = torch::cat({drawn, steps - 1 - drawn}).slice(0, 0, batch);  // [B], CPU int64
   const auto a = sampler_.schedule().alpha_bar(timesteps, init_depth.options()).reshape({batch, 1, 1, 1});
-  const auto t_float = timesteps.to(init_depth.options());
+  const auto t_float = timesteps.to(init_depth.options().dtype(torch::kFloat));  // exact integers
   const auto x0 = normalize(init_depth, depth_range);  // [B, 1, h, w]
 
   NoisePrediction out;
   out.timesteps = timesteps;
-  if (grid.policy() == model::DiffusionGrid::kOfficial) {
+  if (grid.policy() == diffusion::DiffusionGrid::kOfficial) {
     const auto e = seeded_standard_normal(init_depth.sizes(), generator, init_depth.options());
     const auto x_t = x0 * a.sqrt() + e * (1.0 - a).sqrt();
     const auto eps = unet_->forward(torch::cat({grid.to_grid(condition_n), grid.to_grid(x_t)}, 1), t_float);

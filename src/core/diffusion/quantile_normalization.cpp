@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <vector>
 
+#include "endoddc/common/autocast_state.h"
+
 namespace endoddc::diffusion {
 namespace {
 
@@ -18,19 +20,20 @@ torch::Tensor per_sample_view(const torch::Tensor& v, const torch::Tensor& like)
 
 }  // namespace
 
-QuantileRange quantile_range(const torch::Tensor& x, double q_low, double q_high, model::QuantileScope scope) {
+QuantileRange quantile_range(const torch::Tensor& x, double q_low, double q_high, diffusion::QuantileScope scope) {
   TORCH_CHECK(x.defined() && x.numel() > 0, "quantile_range: empty tensor");
   TORCH_CHECK(x.is_floating_point(), "quantile_range: floating-point tensor expected, got ", x.scalar_type());
   TORCH_CHECK(q_low >= 0.0 && q_low < q_high && q_high <= 1.0,
               "quantile_range: need 0 <= q_low < q_high <= 1, got ", q_low, ", ", q_high);
-  // torch::quantile takes float32/float64 only: reduced precision (autocast) is sorted in float32.
+  // torch::quantile takes float32/float64 only: reduced precision is sorted in float32.
+  const Fp32Region fp32;
   const bool reduced = x.scalar_type() != torch::kFloat32 && x.scalar_type() != torch::kFloat64;
   const auto values = reduced ? x.to(torch::kFloat32) : x;
   // The levels carry the map's dtype, as torch.quantile(x, float) builds them in the reference.
   const auto levels = torch::tensor({q_low, q_high}, torch::TensorOptions().dtype(torch::kFloat64))
                           .to(values.options());
   torch::Tensor low, high;  // [1] or [B]
-  if (scope == model::QuantileScope::kBatch) {
+  if (scope == diffusion::QuantileScope::kBatch) {
     const auto q = torch::quantile(values.reshape({-1}), levels);  // [2]
     low = q.slice(0, 0, 1);
     high = q.slice(0, 1, 2);
@@ -40,7 +43,9 @@ QuantileRange quantile_range(const torch::Tensor& x, double q_low, double q_high
     low = q[0];
     high = q[1];
   }
-  if (reduced) return {low.to(x.scalar_type()), high.to(x.scalar_type())};
+  // Under autocast the range stays float32, so normalize() and denormalize() compute in float32 too
+  // (type promotion); a model cast to a reduced dtype as a whole gets the range in that dtype.
+  if (reduced && !fp32.under_autocast()) return {low.to(x.scalar_type()), high.to(x.scalar_type())};
   return {low, high};
 }
 

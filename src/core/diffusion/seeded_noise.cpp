@@ -13,6 +13,17 @@ void check_cpu(const torch::Generator& generator) {
 
 }  // namespace
 
+uint64_t derive_seed(uint64_t seed, uint64_t stream) {
+  // Two SplitMix64 finalisations: the second mixes the stream into an already well-mixed state.
+  auto mix = [](uint64_t z) {
+    z += 0x9E3779B97F4A7C15ull;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  };
+  return mix(mix(seed) ^ stream);
+}
+
 torch::Generator make_cpu_generator(uint64_t seed) { return at::detail::createCPUGenerator(seed); }
 
 torch::Tensor seeded_standard_normal(torch::IntArrayRef shape, torch::Generator& generator,

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "endoddc/common/autocast_state.h"
+
 namespace endoddc::diffusion {
 namespace {
 
@@ -26,10 +28,13 @@ torch::Tensor timestep_embedding(const torch::Tensor& t, int64_t dim) {
   TORCH_CHECK(t.is_floating_point(), "timestep_embedding: float timesteps expected, got ", t.scalar_type());
   TORCH_CHECK(dim >= 4, "timestep_embedding: dim must be >= 4, got ", dim);
   const int64_t half = dim / 2;
+  const Fp32Region fp32;
+  // Reduced precision is widened (float64 stays): bf16 cannot even represent t = 950.
+  const auto t_fp32 = t.scalar_type() == torch::kDouble ? t : t.to(torch::kFloat);  // [B]
   // Same operation order as the reference (arange * -scale, exp, outer product) for float32 parity.
   const double scale = std::log(10000.0) / static_cast<double>(half - 1);
-  const auto frequencies = torch::exp(torch::arange(half, t.options()) * -scale);  // [half]
-  const auto angles = t.unsqueeze(1) * frequencies.unsqueeze(0);                   // [B, half]
+  const auto frequencies = torch::exp(torch::arange(half, t_fp32.options()) * -scale);  // [half]
+  const auto angles = t_fp32.unsqueeze(1) * frequencies.unsqueeze(0);                   // [B, half]
   auto embedding = torch::cat({torch::sin(angles), torch::cos(angles)}, 1);       // [B, 2*half]
   if (dim % 2 == 1) embedding = F::pad(embedding, F::PadFuncOptions({0, 1, 0, 0}));
   return embedding;
@@ -49,9 +54,9 @@ ResnetBlockImpl::ResnetBlockImpl(int64_t in_channels, int64_t out_channels, int6
 }
 
 torch::Tensor ResnetBlockImpl::forward(const torch::Tensor& x, const torch::Tensor& temb) {
-  auto h = conv1_(swish(norm1_(x)));
+  auto h = conv1_(swish(forward_in_weight_dtype(norm1_, x)));
   h = h + temb_proj_(swish(temb)).unsqueeze(-1).unsqueeze(-1);
-  h = conv2_(dropout_(swish(norm2_(h))));
+  h = conv2_(dropout_(swish(forward_in_weight_dtype(norm2_, h))));
   const auto shortcut = nin_shortcut_ ? nin_shortcut_(x) : x;
   return shortcut + h;
 }
@@ -65,14 +70,14 @@ AttnBlockImpl::AttnBlockImpl(int64_t channels, int64_t groups) {
 }
 
 torch::Tensor AttnBlockImpl::forward(const torch::Tensor& x) {
-  const auto normed = norm_(x);
+  const auto normed = forward_in_weight_dtype(norm_, x);
   const int64_t b = x.size(0), c = x.size(1), h = x.size(2), w = x.size(3);
   const auto q = q_(normed).reshape({b, c, h * w}).permute({0, 2, 1});  // [B, N, C]
   const auto k = k_(normed).reshape({b, c, h * w});                     // [B, C, N]
   const auto v = v_(normed).reshape({b, c, h * w});                     // [B, C, N]
   auto weights = torch::bmm(q, k) * std::pow(static_cast<double>(c), -0.5);  // [B, N(query), N(key)]
-  weights = torch::softmax(weights, 2);
-  const auto attended = torch::bmm(v, weights.permute({0, 2, 1})).reshape({b, c, h, w});
+  weights = softmax_fp32(weights, 2);
+  const auto attended = torch::bmm(v, weights.to(v.scalar_type()).permute({0, 2, 1})).reshape({b, c, h, w});
   return x + proj_out_(attended);
 }
 

@@ -25,13 +25,13 @@ void check_map(const torch::Tensor& x, int64_t height, int64_t width, const char
 
 }  // namespace
 
-UnetGrid::UnetGrid(model::DiffusionGrid policy, int64_t native_height, int64_t native_width, int64_t multiple,
+UnetGrid::UnetGrid(diffusion::DiffusionGrid policy, int64_t native_height, int64_t native_width, int64_t multiple,
                    int64_t official_height, int64_t official_width)
     : policy_(policy), native_height_(native_height), native_width_(native_width) {
   if (native_height < 1 || native_width < 1 || multiple < 1) {
     throw std::invalid_argument("UnetGrid: sizes must be positive");
   }
-  if (policy == model::DiffusionGrid::kOfficial) {
+  if (policy == diffusion::DiffusionGrid::kOfficial) {
     if (official_height < 1 || official_width < 1 || official_height % multiple != 0 ||
         official_width % multiple != 0) {
       throw std::invalid_argument("UnetGrid: the official grid " + std::to_string(official_height) + "x" +
@@ -48,7 +48,7 @@ UnetGrid::UnetGrid(model::DiffusionGrid policy, int64_t native_height, int64_t n
 
 torch::Tensor UnetGrid::to_grid(const torch::Tensor& native) const {
   check_map(native, native_height_, native_width_, "to_grid");
-  if (policy_ == model::DiffusionGrid::kOfficial) return nearest_resize(native, height_, width_);
+  if (policy_ == diffusion::DiffusionGrid::kOfficial) return nearest_resize(native, height_, width_);
   const int64_t pad_w = width_ - native_width_;
   const int64_t pad_h = height_ - native_height_;
   if (pad_w == 0 && pad_h == 0) return native;
@@ -57,7 +57,7 @@ torch::Tensor UnetGrid::to_grid(const torch::Tensor& native) const {
 
 torch::Tensor UnetGrid::to_native(const torch::Tensor& grid) const {
   check_map(grid, height_, width_, "to_native");
-  if (policy_ == model::DiffusionGrid::kOfficial) return nearest_resize(grid, native_height_, native_width_);
+  if (policy_ == diffusion::DiffusionGrid::kOfficial) return nearest_resize(grid, native_height_, native_width_);
   return grid.slice(2, 0, native_height_).slice(3, 0, native_width_);
 }
 

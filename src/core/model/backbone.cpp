@@ -2,6 +2,7 @@
 
 #include "endoddc/model/cbam.h"
 #include "endoddc/model/conv_blocks.h"
+#include "endoddc/model/input_rules.h"
 
 namespace endoddc::model {
 
@@ -51,12 +52,7 @@ BackboneImpl::BackboneImpl(const ModelOptions& options) {
 }
 
 BackboneOutput BackboneImpl::forward(const torch::Tensor& rgb, const torch::Tensor& sparse_depth_mm) {
-  TORCH_CHECK(rgb.dim() == 4 && rgb.size(1) == 3, "Backbone: rgb must be [B,3,H,W], got ", rgb.sizes());
-  TORCH_CHECK(sparse_depth_mm.dim() == 4 && sparse_depth_mm.size(1) == 1 &&
-                  sparse_depth_mm.size(0) == rgb.size(0) && sparse_depth_mm.size(2) == rgb.size(2) &&
-                  sparse_depth_mm.size(3) == rgb.size(3),
-              "Backbone: sparse depth must be [B,1,H,W] matching rgb ", rgb.sizes(), ", got ",
-              sparse_depth_mm.sizes());
+  check_network_inputs(rgb, sparse_depth_mm, conv1_rgb_->parameters().front(), "Backbone");
   const auto fe1 = conv1_->forward(
       torch::cat({conv1_rgb_->forward(rgb), conv1_dep_->forward(sparse_depth_mm)}, 1));  // [B,C,H,W]
   const auto f = former_->forward(fe1);

@@ -1,5 +1,7 @@
 #include "endoddc/model/dyspn.h"
 
+#include "endoddc/common/autocast_state.h"
+
 namespace endoddc::model {
 
 namespace nn = torch::nn;

@@ -1,5 +1,6 @@
 #include "endoddc/model/endoddc.h"
 
+#include "endoddc/diffusion/seeded_noise.h"
 #include "endoddc/model/convex_upsample.h"
 
 namespace endoddc::model {
@@ -16,7 +17,18 @@ struct GruState {
 GruState split_context(const torch::Tensor& context, int64_t hidden_dim, int64_t context_dim) {
   return {torch::tanh(context.narrow(1, 0, hidden_dim)), torch::relu(context.narrow(1, hidden_dim, context_dim))};
 }
+
+// Streams of derive_seed: the training noise pass draws independently of the sampler, and the
+// training stream's per-call seeds are independent of the inference seed.
+constexpr uint64_t kNoisePassStream = 1;
+constexpr uint64_t kTrainingStream = 2;
 }  // namespace
+
+// What one run of the loop produces; infer and forward_train copy out their part.
+struct EndoDdcImpl::Pass {
+  TrainingOutput train;  // per-iteration lists filled only for the full graph
+  torch::Tensor depth_mm, depth_before_spn_mm, gru_depth;
+};
 
 EndoDdcImpl::EndoDdcImpl(const ModelOptions& options) : options_(options) {
   options_.validate();
@@ -28,112 +40,111 @@ EndoDdcImpl::EndoDdcImpl(const ModelOptions& options) : options_(options) {
   lrdm_ = register_module("lrdm", diffusion::Lrdm(options_.diffusion, options_.hidden_dim));
 }
 
-void EndoDdcImpl::check_inputs(const torch::Tensor& rgb, const torch::Tensor& sparse_depth_mm) const {
-  TORCH_CHECK(rgb.dim() == 4 && rgb.size(1) == 3, "EndoDdc: rgb must be [B,3,H,W], got ", rgb.sizes());
-  TORCH_CHECK(sparse_depth_mm.dim() == 4 && sparse_depth_mm.size(1) == 1 &&
-                  sparse_depth_mm.size(0) == rgb.size(0) && sparse_depth_mm.size(2) == rgb.size(2) &&
-                  sparse_depth_mm.size(3) == rgb.size(3),
-              "EndoDdc: sparse depth must be [B,1,H,W] matching rgb ", rgb.sizes(), ", got ",
-              sparse_depth_mm.sizes());
-  TORCH_CHECK(rgb.size(2) % kGruDownsampleRate == 0 && rgb.size(3) % kGruDownsampleRate == 0,
-              "EndoDdc: H and W must be multiples of ", kGruDownsampleRate, ", got ", rgb.size(2), "x",
-              rgb.size(3));
-  TORCH_CHECK(rgb.size(2) >= 32 && rgb.size(3) >= 32, "EndoDdc: H and W must be at least 32, got ",
-              rgb.size(2), "x", rgb.size(3));
-}
-
 torch::Tensor EndoDdcImpl::to_output_depth(const torch::Tensor& network_depth) const {
   return options_.depth_format == DepthFormat::kExp ? torch::exp(network_depth) : network_depth;
 }
 
-InferenceOutput EndoDdcImpl::infer(const torch::Tensor& rgb, const torch::Tensor& sparse_depth_mm,
-                                   const ForwardOptions& forward) {
-  check_inputs(rgb, sparse_depth_mm);
-  c10::InferenceMode inference_mode;
+void EndoDdcImpl::run(const torch::Tensor& rgb, const torch::Tensor& sparse_depth_mm, const ForwardOptions& forward,
+                      bool full_graph, Pass& pass) {
   auto* observer = forward.observer;
-  InferenceOutput out;
+  // The seed of this call: a training step draws fresh noise; evaluation draws what infer draws.
+  const bool training_step = full_graph && is_training();
+  uint64_t seed = forward.seed.value_or(options_.seed);
+  if (training_step && !forward.seed) seed = diffusion::derive_seed(options_.seed ^ kTrainingStream, training_calls_++);
+  pass.train.diffusion_seed = seed;
 
   BackboneOutput features;
   {
     ScopedStage stage(observer, Stage::kBackbone);
     features = backbone_->forward(rgb, sparse_depth_mm);
   }
-  out.init_depth = features.init_depth;
+  pass.train.init_depth = features.init_depth;
+  const auto state = split_context(features.context, options_.hidden_dim, options_.context_dim);
+  torch::Tensor hidden_grad = state.hidden, hidden_depth = state.hidden;
+  auto depth = torch::zeros_like(features.init_depth);  // [B,1,h,w] network units
+  torch::Tensor depth_grad;                              // [B,2,h,w], full graph only
+  if (full_graph) depth_grad = torch::zeros_like(features.init_depth).repeat({1, 2, 1, 1});
 
-  torch::Tensor depth;    // [B,1,h,w] network units
-  torch::Tensor up_mask;  // [B,144,h,w]
-  torch::Tensor hidden;
-  {
-    ScopedStage stage(observer, Stage::kGru);
-    auto state = split_context(features.context, options_.hidden_dim, options_.context_dim);
-    hidden = state.hidden;
-    depth = torch::zeros_like(features.init_depth);
-    for (int64_t k = 0; k < options_.gru_iters; ++k) {
-      const bool last = k + 1 == options_.gru_iters;
-      // Only the last iteration's mask reaches the output; with diffusion its depth update does not.
-      const bool need_delta = !last || !options_.use_diffusion || forward.keep_last_gru_depth;
-      auto step = update_depth_->forward(hidden, state.context, whiten(depth), /*with_mask=*/last, need_delta);
-      hidden = step.hidden;
-      if (need_delta) depth = depth + step.delta_depth;
-      if (last) up_mask = step.up_mask;
+  for (int64_t k = 0; k < options_.gru_iters; ++k) {
+    const bool last = k + 1 == options_.gru_iters;
+    DepthUpdateBlockImpl::Output step;
+    {
+      ScopedStage stage(observer, Stage::kGru);
+      if (full_graph) {
+        // Gradients cross iterations only through the hidden states, as in the reference.
+        depth = depth.detach();
+        depth_grad = depth_grad.detach();
+      }
+      const auto whitened = whiten(depth);
+      if (full_graph) {
+        // The gradient GRU never reaches the output (NETWORK.md §0.1): only the training graph runs it.
+        auto grad_step = update_block_->forward(hidden_grad, state.context, whitened, depth_grad, /*with_mask=*/false);
+        hidden_grad = grad_step.hidden;
+        depth_grad = torch::clamp(depth_grad + grad_step.delta_depth_grad, -options_.grad_clamp, options_.grad_clamp);
+        pass.train.depth_grad.push_back(depth_grad);
+      }
+      // Only the last mask reaches the output, and with diffusion not even the last depth update.
+      const bool keep_delta = full_graph || !last || !options_.use_diffusion || forward.keep_last_gru_depth;
+      step = update_depth_->forward(hidden_depth, state.context, whitened, /*with_mask=*/full_graph || last, keep_delta);
+      hidden_depth = step.hidden;
+      if (keep_delta) depth = depth + step.delta_depth;
+      if (last && (!options_.use_diffusion || forward.keep_last_gru_depth || full_graph)) pass.gru_depth = depth;
     }
-    if (!options_.use_diffusion || forward.keep_last_gru_depth) out.gru_depth = depth;
+    if (last && options_.use_diffusion) {
+      ScopedStage stage(observer, Stage::kDiffusion);
+      if (full_graph) {
+        const auto noise =
+            lrdm_->predict_noise(features.init_depth, hidden_depth, diffusion::derive_seed(seed, kNoisePassStream));
+        pass.train.noise_predicted = noise.predicted;
+        pass.train.noise_target = noise.target;
+        pass.train.noise_timesteps = noise.timesteps;
+      }
+      depth = lrdm_->sample(features.init_depth, hidden_depth, forward.x_T, seed);
+      pass.train.diffusion_depth = depth;
+    }
+    if (!full_graph && !last) continue;
+    torch::Tensor up;
+    {
+      ScopedStage stage(observer, Stage::kUpsample);
+      up = to_output_depth(convex_upsample(depth, step.up_mask, kGruDownsampleRate));
+    }
+    torch::Tensor refined;
+    {
+      ScopedStage stage(observer, Stage::kSpn);
+      refined = prop_layer_->forward(up, features.spn_guide, sparse_depth_mm, features.spn_conf);
+    }
+    if (full_graph) {
+      pass.train.depth_before_spn_mm.push_back(up);
+      pass.train.depth_mm.push_back(refined);
+    }
+    pass.depth_before_spn_mm = up;
+    pass.depth_mm = refined;
   }
-  if (options_.use_diffusion) {
-    ScopedStage stage(observer, Stage::kDiffusion);
-    out.diffusion_depth = lrdm_->sample(features.init_depth, hidden, forward.x_T, forward.seed.value_or(options_.seed));
-    depth = out.diffusion_depth;
-  }
-  {
-    ScopedStage stage(observer, Stage::kUpsample);
-    out.depth_before_spn_mm = to_output_depth(convex_upsample(depth, up_mask, kGruDownsampleRate));
-  }
-  {
-    ScopedStage stage(observer, Stage::kSpn);
-    out.depth_mm = prop_layer_->forward(out.depth_before_spn_mm, features.spn_guide, sparse_depth_mm,
-                                        features.spn_conf);
-  }
+}
+
+InferenceOutput EndoDdcImpl::infer(const torch::Tensor& rgb, const torch::Tensor& sparse_depth_mm,
+                                   const ForwardOptions& forward) {
+  TORCH_CHECK(!is_training(), "EndoDdc::infer: the model is in training mode; call eval() first "
+                              "(BatchNorm and dropout behave differently in training)");
+  check_network_inputs(rgb, sparse_depth_mm, backbone_->parameters().front(), "EndoDdc");
+  c10::InferenceMode inference_mode;
+  Pass pass;
+  run(rgb, sparse_depth_mm, forward, /*full_graph=*/false, pass);
+  InferenceOutput out;
+  out.depth_mm = pass.depth_mm;
+  out.depth_before_spn_mm = pass.depth_before_spn_mm;
+  out.init_depth = pass.train.init_depth;
+  out.gru_depth = pass.gru_depth;
+  out.diffusion_depth = pass.train.diffusion_depth;
   return out;
 }
 
 TrainingOutput EndoDdcImpl::forward_train(const torch::Tensor& rgb, const torch::Tensor& sparse_depth_mm,
                                           const ForwardOptions& forward) {
-  check_inputs(rgb, sparse_depth_mm);
-  const uint64_t seed = forward.seed.value_or(options_.seed);
-  TrainingOutput out;
-  const auto features = backbone_->forward(rgb, sparse_depth_mm);
-  out.init_depth = features.init_depth;
-  auto state = split_context(features.context, options_.hidden_dim, options_.context_dim);
-  torch::Tensor hidden_grad = state.hidden, hidden_depth = state.hidden;
-  auto depth = torch::zeros_like(features.init_depth);                   // [B,1,h,w]
-  auto depth_grad = torch::zeros_like(features.init_depth).repeat({1, 2, 1, 1});  // [B,2,h,w]
-
-  for (int64_t k = 0; k < options_.gru_iters; ++k) {
-    // Gradients cross iterations only through the hidden states, as in the reference.
-    depth = depth.detach();
-    depth_grad = depth_grad.detach();
-    const auto whitened = whiten(depth);
-
-    auto grad_step = update_block_->forward(hidden_grad, state.context, whitened, depth_grad, /*with_mask=*/false);
-    hidden_grad = grad_step.hidden;
-    depth_grad = torch::clamp(depth_grad + grad_step.delta_depth_grad, -options_.grad_clamp, options_.grad_clamp);
-    out.depth_grad.push_back(depth_grad);
-
-    auto depth_step = update_depth_->forward(hidden_depth, state.context, whitened);
-    hidden_depth = depth_step.hidden;
-    depth = depth + depth_step.delta_depth;
-    if (k + 1 == options_.gru_iters && options_.use_diffusion) {
-      const auto noise = lrdm_->predict_noise(features.init_depth, hidden_depth, seed);
-      out.noise_predicted = noise.predicted;
-      out.noise_target = noise.target;
-      // A different stream from the noise pass, so the sampler's noise is independent of its target.
-      depth = lrdm_->sample(features.init_depth, hidden_depth, forward.x_T, seed + 1);
-    }
-    const auto up = to_output_depth(convex_upsample(depth, depth_step.up_mask, kGruDownsampleRate));
-    out.depth_before_spn_mm.push_back(up);
-    out.depth_mm.push_back(prop_layer_->forward(up, features.spn_guide, sparse_depth_mm, features.spn_conf));
-  }
-  return out;
+  check_network_inputs(rgb, sparse_depth_mm, backbone_->parameters().front(), "EndoDdc");
+  Pass pass;
+  run(rgb, sparse_depth_mm, forward, /*full_graph=*/true, pass);
+  return std::move(pass.train);
 }
 
 }  // namespace endoddc::model

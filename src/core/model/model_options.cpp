@@ -1,5 +1,7 @@
 #include "endoddc/model/model_options.h"
 
+#include "endoddc/model/input_rules.h"
+
 #include <stdexcept>
 
 namespace endoddc::model {
@@ -114,65 +116,25 @@ void ModelOptions::validate() const {
           "update block widths must be positive");
   // The encoders emit hidden_dim channels including the raw depth (and gradient) channels.
   require(hidden_dim > 3, "hidden_dim must exceed 3 (the encoders append depth and gradients)");
-  const auto& d = diffusion;
-  require(d.train_timesteps >= 2, "diffusion.train_timesteps must be >= 2");
-  require(d.sampling_steps >= 1 && d.sampling_steps <= d.train_timesteps,
-          "diffusion.sampling_steps must be in [1, train_timesteps]");
-  require(d.train_timesteps % d.sampling_steps == 0,
-          "diffusion.train_timesteps must be a multiple of sampling_steps");
-  require(d.beta_start > 0 && d.beta_end < 1 && d.beta_start < d.beta_end,
-          "diffusion betas must satisfy 0 < beta_start < beta_end < 1");
-  require(d.eta >= 0, "diffusion.eta must be >= 0");
-  require(d.quantile_low >= 0 && d.quantile_high <= 1 && d.quantile_low < d.quantile_high,
-          "diffusion quantiles must satisfy 0 <= low < high <= 1");
-  const auto& u = d.unet;
-  require(!u.channel_mult.empty(), "diffusion.unet.channel_mult must not be empty");
-  require(u.channels > 0 && u.num_res_blocks >= 1 && u.groups >= 1, "diffusion.unet sizes must be positive");
-  for (auto m : u.channel_mult) {
-    require(m >= 1 && (u.channels * m) % u.groups == 0,
-            "diffusion.unet: every level width must be divisible by groups");
+  try {
+    diffusion.validate();
+  } catch (const std::invalid_argument& e) {
+    require(false, e.what());
   }
-  require(u.channels % u.groups == 0, "diffusion.unet.channels must be divisible by groups");
-  const int64_t grid_multiple = int64_t{1} << (u.channel_mult.size() - 1);
-  require(d.official_grid_height % grid_multiple == 0 && d.official_grid_width % grid_multiple == 0,
-          "diffusion official grid must be a multiple of 2^(levels-1)");
-  require(u.dropout >= 0 && u.dropout < 1, "diffusion.unet.dropout must be in [0, 1)");
+  require(input_height >= kMinInputSide && input_width >= kMinInputSide &&
+              input_height % kInputMultiple == 0 && input_width % kInputMultiple == 0,
+          "input_height and input_width must be multiples of " + std::to_string(kInputMultiple) + " and at least " +
+              std::to_string(kMinInputSide));
   require(spn.iterations >= 1, "spn.iterations must be >= 1");
   require(spn.neighbors == 5, "spn.neighbors must be 5 (the fixed cross of DySPN)");
 }
 
 const char* to_string(DepthFormat v) { return v == DepthFormat::kLinear ? "linear" : "exp"; }
-const char* to_string(DiffusionInit v) { return v == DiffusionInit::kCoarseDepth ? "coarse_depth" : "noise"; }
-const char* to_string(DiffusionGrid v) { return v == DiffusionGrid::kNative ? "native" : "official"; }
-const char* to_string(DiffusionCondition v) { return v == DiffusionCondition::kHidden ? "hidden" : "none"; }
-const char* to_string(QuantileScope v) { return v == QuantileScope::kSample ? "sample" : "batch"; }
-
-namespace {
-template <typename E>
-E parse_enum(const std::string& s, const char* field, std::initializer_list<E> values) {
-  std::string known;
-  for (E v : values) {
-    if (s == to_string(v)) return v;
-    known += std::string(known.empty() ? "" : ", ") + to_string(v);
-  }
-  throw std::invalid_argument(std::string("ModelOptions: ") + field + " '" + s + "' is not one of " + known);
-}
-}  // namespace
 
 DepthFormat parse_depth_format(const std::string& s) {
-  return parse_enum(s, "depth_format", {DepthFormat::kLinear, DepthFormat::kExp});
-}
-DiffusionInit parse_diffusion_init(const std::string& s) {
-  return parse_enum(s, "diffusion.init", {DiffusionInit::kCoarseDepth, DiffusionInit::kNoise});
-}
-DiffusionGrid parse_diffusion_grid(const std::string& s) {
-  return parse_enum(s, "diffusion.grid", {DiffusionGrid::kNative, DiffusionGrid::kOfficial});
-}
-DiffusionCondition parse_diffusion_condition(const std::string& s) {
-  return parse_enum(s, "diffusion.condition", {DiffusionCondition::kHidden, DiffusionCondition::kNone});
-}
-QuantileScope parse_quantile_scope(const std::string& s) {
-  return parse_enum(s, "quantile_scope", {QuantileScope::kSample, QuantileScope::kBatch});
+  if (s == "linear") return DepthFormat::kLinear;
+  if (s == "exp") return DepthFormat::kExp;
+  throw std::invalid_argument("ModelOptions: depth_format '" + s + "' is not one of linear, exp");
 }
 
 }  // namespace endoddc::model

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "endoddc/common/autocast_state.h"
+
 namespace endoddc::model {
 
 namespace nn = torch::nn;
@@ -39,13 +41,13 @@ torch::Tensor SpatialReductionAttentionImpl::forward(const torch::Tensor& tokens
   const auto q = q_->forward(tokens).reshape({batch, count, num_heads_, head_dim}).permute({0, 2, 1, 3});
   torch::Tensor reduced = tokens;  // [B,M,C], M = keys
   if (sr_ratio_ > 1) {
-    reduced = norm_->forward(map_to_tokens(sr_->forward(tokens_to_map(tokens, height, width))));
+    reduced = forward_in_weight_dtype(norm_, map_to_tokens(sr_->forward(tokens_to_map(tokens, height, width))));
   }
   // kv channels are laid out (2, heads, head_dim): keys first, then values.
   const auto kv = kv_->forward(reduced).reshape({batch, -1, 2, num_heads_, head_dim}).permute({2, 0, 3, 1, 4});
   const auto k = kv[0], v = kv[1];  // [B,heads,M,d]
-  const auto attention = torch::softmax(torch::matmul(q, k.transpose(-2, -1)) * scale_, -1);
-  const auto out = torch::matmul(attention, v).transpose(1, 2).reshape({batch, count, dim});
+  const auto attention = softmax_fp32(torch::matmul(q, k.transpose(-2, -1)) * scale_, -1);
+  const auto out = torch::matmul(attention.to(v.scalar_type()), v).transpose(1, 2).reshape({batch, count, dim});
   return proj_->forward(out);
 }
 
@@ -77,8 +79,8 @@ torch::Tensor PvtBlockImpl::drop_path(const torch::Tensor& x) const {
 }
 
 torch::Tensor PvtBlockImpl::forward(const torch::Tensor& tokens, int64_t height, int64_t width) {
-  auto t = tokens + drop_path(attn_->forward(norm1_->forward(tokens), height, width));
-  t = t + drop_path(mlp_->forward(norm2_->forward(t)));
+  auto t = tokens + drop_path(attn_->forward(forward_in_weight_dtype(norm1_, tokens), height, width));
+  t = t + drop_path(mlp_->forward(forward_in_weight_dtype(norm2_, t)));
   const auto cnn = resblock_->forward(tokens_to_map(tokens, height, width));  // CBAM sees the block input
   const auto fused = concat_conv_->forward(torch::cat({tokens_to_map(t, height, width), cnn}, 1));
   return map_to_tokens(fused);

@@ -1,5 +1,6 @@
 #include "endoddc/model/pvt_encoder.h"
 
+#include "endoddc/common/autocast_state.h"
 #include "endoddc/model/resnet_basic_block.h"
 
 namespace endoddc::model {
@@ -19,7 +20,7 @@ PatchEmbedImpl::PatchEmbedImpl(int64_t in_channels, int64_t embed_dim) {
 
 PatchEmbedImpl::Output PatchEmbedImpl::forward(const torch::Tensor& x) {
   const auto map = proj_->forward(x);  // [B,E,H/2,W/2]
-  return {norm_->forward(map_to_tokens(map)), map.size(2), map.size(3)};
+  return {forward_in_weight_dtype(norm_, map_to_tokens(map)), map.size(2), map.size(3)};
 }
 
 PvtEncoderImpl::PvtEncoderImpl(const BackboneOptions& options) : options_(options) {

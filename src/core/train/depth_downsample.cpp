@@ -1,6 +1,6 @@
 #include "endoddc/train/depth_downsample.h"
 
-#include "endoddc/train/depth_thresholds.h"
+#include "endoddc/common/depth_constants.h"
 
 namespace endoddc::train {
 

@@ -1,35 +1,32 @@
-// endoddc_bench: per-stage forward latency of a model preset (see latency_benchmark.h).
+// endoddc_bench: per-stage latency of the completion pipeline (see bench_tool.h).
 #include <CLI/CLI.hpp>
 #include <iostream>
 
-#include "endoddc/model/latency_benchmark.h"
+#include "bench/bench_tool.h"
+#include "common/tool_main.h"
 
 int main(int argc, char** argv) {
-  endoddc::model::BenchmarkConfig config;
+  endoddc::tools::BenchmarkConfig config;
   bool json = false;
-  CLI::App app{"endoddc_bench: per-stage latency of the EndoDDC inference forward"};
-  app.add_option("--preset,--model", config.model, "preset name (paper, small, tiny) or model YAML file");
-  app.add_option("--height", config.height, "input height (multiple of 4)");
-  app.add_option("--width", config.width, "input width (multiple of 4)");
-  app.add_option("--batch", config.batch, "batch size");
+  CLI::App app{"endoddc_bench: per-stage latency of the EndoDDC completion pipeline", "endoddc_bench"};
+  app.add_option("--preset,--model", config.model, "preset name (paper, small, tiny) or model YAML file (random weights)");
+  app.add_option("--weights", config.weights, "safetensors weights (their options choose the model)");
+  app.add_option("--height", config.height, "frame height");
+  app.add_option("--width", config.width, "frame width");
+  app.add_option("--network-height", config.network_height, "network input height (0 = the frame's)");
+  app.add_option("--network-width", config.network_width, "network input width (0 = the frame's)");
   app.add_option("--device", config.device, "cpu | cuda | cuda:N");
-  app.add_option("--dtype", config.dtype, "fp32 | bf16 | fp16")->check(CLI::IsMember({"fp32", "bf16", "fp16"}));
+  app.add_option("--dtype,--precision", config.precision, "fp32 | bf16 | fp16 (autocast mixed precision)")
+      ->check(CLI::IsMember({"fp32", "bf16", "fp16"}));
   app.add_option("--iters", config.iters, "measured iterations");
   app.add_option("--warmup", config.warmup, "warm-up iterations");
   app.add_option("--threads", config.threads, "intra-op threads (0 = libtorch default)");
   app.add_option("--sparse-points", config.sparse_points, "valid sparse samples per frame");
   app.add_flag("--json", json, "print JSON instead of a table");
   CLI11_PARSE(app, argc, argv);
-  try {
-    const auto result = endoddc::model::run_latency_benchmark(config);
-    std::cout << (json ? endoddc::model::benchmark_to_json(result) + "\n" : endoddc::model::benchmark_to_text(result));
-  } catch (const c10::Error& e) {
-    // e.g. a dtype whose kernels this libtorch's CPU build lacks (bf16/fp16 are meant for CUDA).
-    std::cerr << "endoddc_bench: " << e.what_without_backtrace() << "\n";
-    return 1;
-  } catch (const std::exception& e) {
-    std::cerr << "endoddc_bench: " << e.what() << "\n";
-    return 1;
-  }
-  return 0;
+  return endoddc::tools::run_tool("endoddc_bench", [&] {
+    const auto result = endoddc::tools::run_latency_benchmark(config);
+    std::cout << (json ? endoddc::tools::benchmark_to_json(result) + "\n" : endoddc::tools::benchmark_to_text(result));
+    return 0;
+  });
 }

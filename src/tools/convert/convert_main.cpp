@@ -3,13 +3,12 @@
 
 #include <CLI/CLI.hpp>
 
-#include "endoddc/io/convert_tool.h"
-#include "endoddc/model/model_weights.h"
+#include "convert/convert_tool.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"Converts PyTorch torch.save checkpoints to endoddc safetensors weights and inspects tensor files.",
                "endoddc_convert"};
-  endoddc::io::ConvertRequest request;
+  endoddc::tools::ConvertRequest request;
 
   // Mode: convert.
   auto* input = app.add_option("--input", request.input, "torch.save checkpoint (plain dict or {'net': dict})")
@@ -35,9 +34,6 @@ int main(int argc, char** argv) {
   preset_option->needs(list);
 
   CLI11_PARSE(app, argc, argv);
-  if (list_parameters) {
-    return endoddc::io::run_tool_action(
-        "endoddc_convert", [&] { std::cout << endoddc::model::list_model_parameters(preset); }, std::cerr);
-  }
-  return endoddc::io::run_convert(request, std::cout, std::cerr);
+  if (list_parameters) request.list_parameters_of = preset;
+  return endoddc::tools::run_convert(request, std::cout, std::cerr);
 }

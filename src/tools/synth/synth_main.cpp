@@ -1,12 +1,12 @@
 // endoddc_synth: writes synthetic colon datasets (c3vd folders or HDF5 lists) and sequences.
 #include <algorithm>
 #include <cstdio>
-#include <exception>
 #include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 
+#include "common/tool_main.h"
 #include "endoddc/data/data_error.h"
 #include "endoddc/data/synthetic_writer.h"
 
@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet", quiet, "no progress output");
   CLI11_PARSE(app, argc, argv);
 
-  try {
+  return endoddc::tools::run_tool("endoddc_synth", [&] {
     o.format = parse_synth_format(format);
     std::copy(split.begin(), split.end(), o.split_fractions.begin());
     if (benchmark) {
@@ -64,9 +64,6 @@ int main(int argc, char** argv) {
                   static_cast<long long>(report.split_frames[0]), static_cast<long long>(report.split_frames[1]),
                   static_cast<long long>(report.split_frames[2]), format.c_str(), o.out_dir.c_str());
     }
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "endoddc_synth: %s\n", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

@@ -1,11 +1,8 @@
-// Per-stage latency of one forward pass (backbone, GRU iterations, diffusion, upsampling, SPN).
+// The stages of one forward pass (backbone, GRU iterations, diffusion, upsampling, SPN) and the
+// observer interface through which the network reports them; timing lives in pipeline/stage_timer.h.
 #pragma once
 
-#include <array>
-#include <chrono>
 #include <cstddef>
-
-#include <torch/torch.h>
 
 namespace endoddc::model {
 
@@ -37,25 +34,6 @@ class ScopedStage {
  private:
   StageObserver* observer_;
   Stage stage_;
-};
-
-/// Wall-clock stage timer. On a CUDA device it synchronises the device at every boundary so the
-/// times belong to the stage that queued the work (this costs a little throughput: use it for
-/// measurement, not in production loops).
-class DeviceStageTimer : public StageObserver {
- public:
-  explicit DeviceStageTimer(torch::Device device);
-  void begin(Stage stage) override;
-  void end(Stage stage) override;
-  /// Milliseconds accumulated per stage since the last reset().
-  const std::array<double, kStageCount>& milliseconds() const { return ms_; }
-  void reset();
-
- private:
-  void synchronize() const;
-  torch::Device device_;
-  std::array<double, kStageCount> ms_{};
-  std::array<std::chrono::steady_clock::time_point, kStageCount> started_{};
 };
 
 }  // namespace endoddc::model

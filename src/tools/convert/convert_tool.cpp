@@ -1,4 +1,4 @@
-#include "endoddc/io/convert_tool.h"
+#include "convert/convert_tool.h"
 
 #include <cerrno>
 #include <cstring>
@@ -8,11 +8,18 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/tool_main.h"
 #include "endoddc/io/shape_format.h"
 #include "endoddc/io/state_dict.h"
 #include "endoddc/io/torch_import.h"
+#include "endoddc/model/endoddc.h"
+#include "endoddc/model/model_options_io.h"
+#include "endoddc/model/model_weights.h"
 
-namespace endoddc::io {
+namespace endoddc::tools {
+
+using namespace io;
+using model::kModelOptionsMetadataKey;
 namespace {
 
 constexpr const char* kProgram = "endoddc_convert";
@@ -95,32 +102,34 @@ std::string describe_tensor_file(const TensorFile& file) {
   return text.str();
 }
 
-int run_tool_action(const std::string& program, const std::function<void()>& action, std::ostream& err) {
-  try {
-    action();
-    return 0;
-  } catch (const std::exception& error) {
-    err << program << ": error: " << error.what() << "\n";
-    return 1;
-  }
+std::string list_model_parameters(const std::string& preset_or_path) {
+  model::EndoDdc model(model::resolve_model_options(preset_or_path));
+  return format_parameter_list(ordered_state_dict(*model));
 }
 
 int run_convert(const ConvertRequest& request, std::ostream& out, std::ostream& err) {
-  return run_tool_action(
+  return run_tool(
       kProgram,
       [&] {
         const bool converting = !request.input.empty() || !request.output.empty() || !request.metadata_json.empty();
         const bool inspecting = !request.inspect.empty();
-        if (converting && inspecting) throw ConvertError("--inspect cannot be combined with --input/--output");
-        if (!converting && !inspecting)
-          throw ConvertError("nothing to do: give --input CKPT --output FILE, or --inspect FILE");
+        const bool listing = !request.list_parameters_of.empty();
+        if (int{converting} + int{inspecting} + int{listing} > 1) {
+          throw ConvertError("modes cannot be combined: --input/--output, --inspect and --list-parameters are separate");
+        }
+        if (!converting && !inspecting && !listing) {
+          throw ConvertError("nothing to do: give --input CKPT --output FILE, --inspect FILE or --list-parameters --preset NAME");
+        }
         if (inspecting) {
           out << describe_tensor_file(read_tensor_file(request.inspect));
+        } else if (listing) {
+          out << list_model_parameters(request.list_parameters_of);
         } else {
           out << convert_checkpoint(request) << "\n";
         }
+        return 0;
       },
       err);
 }
 
-}  // namespace endoddc::io
+}  // namespace endoddc::tools

@@ -9,7 +9,7 @@
 
 #include "endoddc/io/safetensors.h"
 
-namespace endoddc::io {
+namespace endoddc::tools {
 
 /// Metadata key naming the file a converted weights file came from (its file name).
 constexpr const char* kSourceMetadataKey = "source";
@@ -21,17 +21,22 @@ class ConvertError : public std::runtime_error {
 };
 
 /// What endoddc_convert was asked to do. Exactly one mode: convert (input + output, optionally
-/// metadata_json) or inspect.
+/// metadata_json), inspect, or list the parameters of a model configuration.
 struct ConvertRequest {
   std::string input;          ///< --input: a torch.save checkpoint (or a safetensors file)
   std::string output;         ///< --output: the safetensors file to write
   std::string metadata_json;  ///< --metadata-json: a JSON object (the ModelOptions) stored as "model_options"
   std::string inspect;        ///< --inspect: a safetensors file (or torch.save checkpoint) to describe
+  std::string list_parameters_of;  ///< --list-parameters --preset: a preset name or model YAML file
 };
+
+/// The --list-parameters text for a preset name or model YAML file: one `name<TAB>[d0, d1, ...]`
+/// line per parameter and buffer, in reference state_dict order.
+std::string list_model_parameters(const std::string& preset_or_path);
 
 /// Reads a tensor file by content: a zip archive or a legacy pickle stream as a torch.save checkpoint
 /// (import_torch_checkpoint), anything else as safetensors. Throws TensorFileError.
-TensorFile read_tensor_file(const std::string& path);
+io::TensorFile read_tensor_file(const std::string& path);
 
 /// Converts request.input to the safetensors file request.output: the tensors in checkpoint order,
 /// the input's metadata (if safetensors) plus "source" = the input's file name and, when metadata_json
@@ -41,14 +46,10 @@ std::string convert_checkpoint(const ConvertRequest& request);
 
 /// The --inspect text: the file, its tensor count and bytes, the metadata (one `key: value` line each,
 /// sorted), then one `name<TAB>dtype<TAB>[shape]` line per tensor in file order.
-std::string describe_tensor_file(const TensorFile& file);
-
-/// Runs `action`, printing any exception as "<program>: error: <what>" to `err`. Returns 0 on success,
-/// 1 on failure: the exit status of a tool mode.
-int run_tool_action(const std::string& program, const std::function<void()>& action, std::ostream& err);
+std::string describe_tensor_file(const io::TensorFile& file);
 
 /// Checks that `request` names exactly one mode and runs it (convert: summary to `out`; inspect:
-/// describe_tensor_file to `out`). Returns the exit status: 0 ok, 1 failure (message on `err`).
+/// describe_tensor_file to `out`; list: list_model_parameters to `out`). Returns the exit status: 0 ok, 1 failure (message on `err`).
 int run_convert(const ConvertRequest& request, std::ostream& out, std::ostream& err);
 
-}  // namespace endoddc::io
+}  // namespace endoddc::tools

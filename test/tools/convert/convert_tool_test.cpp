@@ -1,5 +1,5 @@
 // endoddc_convert's logic: conversion of a torch.save file, inspection, and failures.
-#include "endoddc/io/convert_tool.h"
+#include "convert/convert_tool.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -12,10 +12,14 @@
 #include <torch/serialize.h>
 
 #include "endoddc/io/state_dict.h"
+#include "endoddc/model/model_weights.h"
 #include "support/shared_paths.h"
 
-namespace endoddc::io {
+namespace endoddc::tools {
 namespace {
+
+using namespace io;
+using model::kModelOptionsMetadataKey;
 
 namespace fs = std::filesystem;
 
@@ -104,6 +108,14 @@ TEST_F(ConvertToolTest, InspectReadsCheckpointsAndGoldenFiles) {
   EXPECT_NE(out_.str().find("module: update_block.gru"), std::string::npos) << out_.str();
 }
 
+TEST_F(ConvertToolTest, ListsTheParametersOfAPreset) {
+  ConvertRequest request;
+  request.list_parameters_of = "tiny";
+  ASSERT_EQ(run(request), 0) << err_.str();
+  EXPECT_EQ(out_.str().rfind("backbone.conv1_rgb.0.weight\t[8, 3, 3, 3]\n", 0), 0u) << out_.str().substr(0, 200);
+  EXPECT_NE(out_.str().find("lrdm.conv1x1.bias\t[1]\n"), std::string::npos);
+}
+
 TEST_F(ConvertToolTest, FailuresExitNonZeroWithAMessage) {
   const auto expect_failure = [&](const ConvertRequest& request, const std::string& fragment) {
     EXPECT_EQ(run(request), 1);
@@ -118,6 +130,15 @@ TEST_F(ConvertToolTest, FailuresExitNonZeroWithAMessage) {
   both.output = path("out.safetensors");
   both.inspect = both.input;
   expect_failure(both, "cannot be combined");
+
+  ConvertRequest list_and_inspect;
+  list_and_inspect.list_parameters_of = "tiny";
+  list_and_inspect.inspect = both.input;
+  expect_failure(list_and_inspect, "cannot be combined");
+
+  ConvertRequest unknown_preset;
+  unknown_preset.list_parameters_of = "huge";
+  expect_failure(unknown_preset, "neither a model preset");
 
   ConvertRequest no_output;
   no_output.input = both.input;
@@ -147,4 +168,4 @@ TEST_F(ConvertToolTest, FailuresExitNonZeroWithAMessage) {
 }
 
 }  // namespace
-}  // namespace endoddc::io
+}  // namespace endoddc::tools

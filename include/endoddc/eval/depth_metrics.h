@@ -9,7 +9,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace endoddc::train {
+namespace endoddc::eval {
 
 /// Thrown when metrics are asked of an image without any valid GT pixel (the reference would
 /// return NaN there), or the mean of an empty MetricsAccumulator.
@@ -67,4 +67,4 @@ class MetricsAccumulator {
   size_t count_ = 0;
 };
 
-}  // namespace endoddc::train
+}  // namespace endoddc::eval

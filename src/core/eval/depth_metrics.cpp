@@ -1,10 +1,10 @@
-#include "endoddc/train/depth_metrics.h"
+#include "endoddc/eval/depth_metrics.h"
 
 #include <cmath>
 
-#include "endoddc/train/depth_thresholds.h"
+#include "endoddc/common/depth_constants.h"
 
-namespace endoddc::train {
+namespace endoddc::eval {
 
 namespace {
 
@@ -92,4 +92,4 @@ DepthMetrics MetricsAccumulator::mean() const {
   return from_array(v);
 }
 
-}  // namespace endoddc::train
+}  // namespace endoddc::eval

@@ -1,6 +1,6 @@
 // The 11 depth metrics: golden parity with the reference DCMetric, known values, the accumulator
 // and contract checks.
-#include "endoddc/train/depth_metrics.h"
+#include "endoddc/eval/depth_metrics.h"
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -8,10 +8,10 @@
 #include <cmath>
 #include <string>
 
-#include "endoddc/train/depth_thresholds.h"
+#include "endoddc/common/depth_constants.h"
 #include "support/golden.h"
 
-namespace endoddc::train {
+namespace endoddc::eval {
 namespace {
 
 using torch::indexing::Slice;
@@ -140,4 +140,4 @@ TEST(DepthMetrics, NamesFollowTheReferenceOrder) {
 }
 
 }  // namespace
-}  // namespace endoddc::train
+}  // namespace endoddc::eval

@@ -1,0 +1,110 @@
+// CompletionPipeline: the one path from camera frames to metric depth (DESIGN.md §4), used by the
+// nodelet, the evaluators, the benchmark and the trainer's validation.
+//
+// A frame of any size with pinhole intrinsics goes in; dense depth in mm at the camera's own
+// resolution and intrinsics comes out. In between: validation (typed InputError), the frame
+// geometry (resize + crop or pad to the network size, intrinsics kept consistent, the mapping back
+// remembered), ImageNet normalisation, the network on the configured device and precision, and the
+// mapping of the dense depth back to the input grid. Pixels without network support (padding, or
+// outside the crop) and depth outside [min_depth_mm, max_depth_mm] are marked invalid.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <torch/torch.h>
+
+#include "endoddc/data/intrinsics.h"
+#include "endoddc/model/endoddc.h"
+#include "endoddc/pipeline/frame_geometry.h"
+#include "endoddc/pipeline/input_error.h"
+#include "endoddc/pipeline/precision.h"
+#include "endoddc/pipeline/stage_timer.h"
+
+namespace endoddc::pipeline {
+
+/// Channel order of an 8-bit colour image.
+enum class ChannelOrder { kRgb, kBgr };
+
+/// One camera frame. Exactly one of sparse_depth_mm and sparse_points_mm is defined. A depth image
+/// must be finite and non-negative (the ROS layer turns NaN = "no return" into 0); points with a
+/// non-finite coordinate, behind the camera or outside the image are not measurements and are
+/// ignored, as an organised ToF cloud carries NaN for pixels without a return.
+struct CompletionInput {
+  torch::Tensor image;                  ///< [H,W,3] uint8 (or [H,W] uint8 grey), CPU, rows contiguous
+  ChannelOrder channel_order = ChannelOrder::kRgb;
+  data::Intrinsics K;                   ///< of the image's own H x W grid
+  torch::Tensor sparse_depth_mm;        ///< [H,W] float32 mm registered to the image, 0 = none
+  torch::Tensor sparse_points_mm;       ///< [N,3] float32 (x,y,z) mm in the camera's optical frame
+};
+
+/// How well the dense depth agrees with the sparse samples it was given (input resolution).
+struct SparseResidual {
+  int64_t count = 0;             ///< samples where the output is valid
+  double median_abs_mm = 0.0;    ///< median |dense - sparse|
+  double p90_abs_mm = 0.0;       ///< 90th percentile (nearest rank)
+};
+
+struct CompletionResult {
+  torch::Tensor depth_mm;  ///< [H,W] float32 CPU, mm; 0 where invalid
+  torch::Tensor valid;     ///< [H,W] bool CPU
+  data::Intrinsics K;      ///< = the input's intrinsics (the output lies on the input grid)
+  int64_t sparse_count = 0;  ///< valid sparse samples given (after projection of points)
+  SparseResidual residual;
+  PipelineTimings timings;
+};
+
+struct PipelineOptions {
+  std::string model = "small";  ///< preset or model YAML; used only when `weights` is empty
+  std::string weights;          ///< safetensors file with its options; empty = random weights (tests)
+  std::string device = "cpu";   ///< cpu | cuda | cuda:N
+  std::string precision = "fp32";  ///< fp32 | bf16 | fp16 (autocast, see precision.h)
+  int64_t threads = 0;          ///< intra-op threads; 0 keeps libtorch's default
+  int64_t network_height = 0;   ///< 0 = the model's input_height (its training size)
+  int64_t network_width = 0;    ///< 0 = the model's input_width
+  FitMode fit = FitMode::kCrop;
+  double min_depth_mm = 0.5;    ///< output depth below this is invalid
+  double max_depth_mm = 150.0;  ///< output depth above this is invalid
+
+  /// Throws io::ConfigError naming the field for an inconsistent value.
+  void validate() const;
+};
+
+class CompletionPipeline {
+ public:
+  /// Loads the weights (or builds the model), moves it to the device. Throws io::ConfigError for a
+  /// bad option (unknown device, preset or precision, a device this libtorch lacks) and
+  /// io::TensorFileError / io::WeightsError for an unusable weights file.
+  explicit CompletionPipeline(const PipelineOptions& options);
+  /// Wraps a model built elsewhere (the trainer's validation, tests); the model is put in eval mode
+  /// for each call and its previous mode restored.
+  CompletionPipeline(model::EndoDdc model, const PipelineOptions& options);
+
+  /// Completes one frame. Throws InputError for a frame it cannot use (the pipeline stays usable).
+  /// Thread-compatible: one call at a time per pipeline.
+  CompletionResult complete(const CompletionInput& input);
+
+  const PipelineOptions& options() const { return options_; }
+  const model::ModelOptions& model_options() const { return model_->options(); }
+  int64_t network_height() const { return network_height_; }
+  int64_t network_width() const { return network_width_; }
+  Precision precision() const { return precision_; }
+  model::EndoDdc& model() { return model_; }
+  torch::Device device() const { return device_; }
+  /// e.g. "small (13.6 M parameters)" or the weights file name.
+  const std::string& model_name() const { return model_name_; }
+
+ private:
+  PipelineOptions options_;
+  model::EndoDdc model_{nullptr};
+  torch::Device device_{torch::kCPU};
+  Precision precision_ = Precision::kFp32;
+  int64_t network_height_ = 0, network_width_ = 0;
+  std::string model_name_;
+
+  void configure();
+};
+
+}  // namespace endoddc::pipeline

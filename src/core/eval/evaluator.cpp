@@ -1,0 +1,515 @@
+#include "endoddc/eval/evaluator.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <utility>
+
+#include <nlohmann/json.hpp>
+
+#include "endoddc/common/depth_constants.h"
+#include "endoddc/data/baselines.h"
+#include "endoddc/data/data_error.h"
+#include "endoddc/data/h5_list_dataset.h"
+#include "endoddc/data/image_folder_dataset.h"
+#include "endoddc/data/random.h"
+#include "endoddc/data/sparse_sampling.h"
+#include "endoddc/eval/depth_panel.h"
+#include "endoddc/io/config_error.h"
+#include "endoddc/pipeline/device.h"
+#include "endoddc/pipeline/input_error.h"
+#include "endoddc/pipeline/projection.h"
+
+namespace endoddc::eval {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+
+namespace {
+
+constexpr const char* kModelMethod = "model";
+constexpr size_t kMaxIdChars = 80;
+// ip_basic_fill inverts depth about max_depth_mm, which must exceed every sample (StereoMIS depth
+// reaches 250 mm, beyond the option's C3VD-sized default): keep this margin above the deepest one.
+constexpr double kIpBasicDepthMargin = 1.1;
+
+using Clock = std::chrono::steady_clock;
+
+double elapsed_ms(Clock::time_point since) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
+}
+
+// A baseline maps sparse depth [1,H,W] mm to dense depth [1,H,W] mm.
+torch::Tensor run_baseline(const std::string& name, const torch::Tensor& sparse_1hw) {
+  if (name == "nearest") return data::nearest_fill(sparse_1hw);
+  data::IpBasicOptions options;
+  const double deepest = sparse_1hw.numel() > 0 ? sparse_1hw.max().item<double>() : 0.0;
+  options.max_depth_mm = std::max(options.max_depth_mm, kIpBasicDepthMargin * deepest + 1.0);
+  return data::ip_basic_fill(sparse_1hw, options);
+}
+
+// The GT as [H,W] float32 CPU, or why it cannot be used.
+std::optional<std::string> prepare_gt(const EvalFrame& frame, torch::Tensor& gt_hw) {
+  const auto& gt = frame.gt_depth_mm;
+  if (!gt.defined()) return "no ground truth";
+  if (!gt.is_floating_point()) return "ground truth is not floating point";
+  torch::Tensor hw = gt.dim() == 3 && gt.size(0) == 1 ? gt[0] : gt;
+  if (hw.dim() != 2) {
+    std::ostringstream s;
+    s << "ground truth must be [H,W], got " << gt.sizes();
+    return s.str();
+  }
+  const auto& image = frame.input.image;
+  if (image.defined() && image.dim() >= 2 && (image.size(0) != hw.size(0) || image.size(1) != hw.size(1))) {
+    return "ground truth " + std::to_string(hw.size(0)) + "x" + std::to_string(hw.size(1)) + " differs from the image's " +
+           std::to_string(image.size(0)) + "x" + std::to_string(image.size(1));
+  }
+  gt_hw = hw.to(torch::kCPU, torch::kFloat32).contiguous();
+  return std::nullopt;
+}
+
+// The sparse depth the pipeline was given, as [H,W] mm on the image grid (for the baselines).
+torch::Tensor sparse_image(const pipeline::CompletionInput& input, int64_t height, int64_t width) {
+  if (input.sparse_depth_mm.defined()) {
+    const auto& s = input.sparse_depth_mm;
+    return (s.dim() == 3 ? s[0] : s).to(torch::kCPU, torch::kFloat32).contiguous();
+  }
+  return pipeline::project_points(input.sparse_points_mm.to(torch::kCPU, torch::kFloat32), input.K, height, width);
+}
+
+// The image as the panel takes it: RGB order.
+torch::Tensor panel_rgb(const pipeline::CompletionInput& input) {
+  const auto& image = input.image;
+  if (image.dim() == 3 && input.channel_order == pipeline::ChannelOrder::kBgr) return image.flip({2});
+  return image;
+}
+
+Json metrics_json(const DepthMetrics& m) {
+  Json j = Json::object();
+  const auto values = m.as_array();
+  for (size_t i = 0; i < values.size(); ++i) j[metric_keys()[i]] = values[i];
+  return j;
+}
+
+Json latency_json(const LatencyStats& l) {
+  return {{"median", l.median_ms}, {"p90", l.p90_ms}, {"p99", l.p99_ms},
+          {"mean", l.mean_ms},     {"max", l.max_ms}, {"count", l.count}};
+}
+
+// The headline metrics beside the full set, under the same keys for the model and the baselines.
+void put_metrics(Json& j, const MethodSummary& m) {
+  j["rmse_mm"] = m.metrics.rmse;
+  j["mae_mm"] = m.metrics.mae;
+  j["rel"] = m.metrics.rel;
+  j["delta1"] = m.metrics.delta_1_25;
+  j["metrics"] = metrics_json(m.metrics);
+}
+
+Json summary_block(const EvalSummary& s) {
+  Json j = Json::object();
+  j["source"] = s.source;
+  j["model"] = s.model;
+  j["device"] = s.device;
+  j["precision"] = s.precision;
+  j["points"] = s.points;
+  j["seed"] = s.seed;
+  j["frames"] = s.frames;
+  j["skipped"] = static_cast<int64_t>(s.skipped.size());
+  Json skipped = Json::array();
+  for (const auto& k : s.skipped) skipped.push_back({{"index", k.index}, {"id", k.id}, {"reason", k.reason}});
+  j["skipped_frames"] = skipped;
+  put_metrics(j, s.model_summary);
+  j["coverage"] = s.coverage;
+  j["latency_ms"] = latency_json(s.model_summary.latency);
+  Json stages = Json::object();
+  for (size_t i = 0; i < pipeline::kPipelineStageCount; ++i) {
+    stages[pipeline::stage_name(static_cast<pipeline::PipelineStage>(i))] = s.stage_latency[i].median_ms;
+  }
+  j["stage_latency_median_ms"] = stages;
+  j["sparse_count"] = s.sparse_count;
+  j["sparse_residual_mm"] = {{"median", s.sparse_residual_median_mm}, {"p90", s.sparse_residual_p90_mm}};
+  j["peak_host_memory_mb"] = s.peak_host_memory_mb;
+  j["peak_device_memory_mb"] = s.peak_device_memory_mb >= 0 ? Json(s.peak_device_memory_mb) : Json(nullptr);
+  Json baselines = Json::object();
+  for (const auto& b : s.baselines) {
+    Json bj = Json::object();
+    put_metrics(bj, b);
+    bj["latency_ms"] = latency_json(b.latency);
+    baselines[b.name] = bj;
+  }
+  j["baselines"] = baselines;
+  Json panels = Json::array();
+  for (const auto& p : s.panel_files) panels.push_back(fs::path(p).filename().string());
+  j["panels"] = panels;
+  return j;
+}
+
+std::string csv_field(const std::string& text) {
+  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
+  std::string quoted = "\"";
+  for (char c : text) {
+    if (c == '"') quoted += '"';
+    quoted += c;
+  }
+  return quoted + "\"";
+}
+
+std::string number(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof(buf), "%.10g", v);
+  return buf;
+}
+
+void write_text_file(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) throw EvalError(path + ": cannot open for writing");
+  out << text;
+  out.close();
+  if (!out) throw EvalError(path + ": write failed");
+}
+
+void create_folder(const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) throw EvalError(dir + ": cannot create folder" + (ec ? ": " + ec.message() : ""));
+}
+
+// Everything one evaluated frame contributes.
+struct FrameOutcome {
+  pipeline::CompletionResult completion;
+  torch::Tensor sparse_hw;                   // [H,W] mm, what the pipeline and the baselines got
+  torch::Tensor eval_mask;                   // [H,W] bool, valid GT and valid output
+  std::vector<torch::Tensor> baseline_depth; // [H,W] mm each
+  std::vector<FrameRecord> records;          // model first
+};
+
+}  // namespace
+
+FrameSource::~FrameSource() = default;
+
+// --- DatasetFrameSource ------------------------------------------------------------------------
+
+DatasetFrameSource::DatasetFrameSource(GetSample get, size_t size, std::string description, int64_t max_frames)
+    : get_(std::move(get)),
+      size_(max_frames > 0 ? std::min(size, static_cast<size_t>(max_frames)) : size),
+      description_(std::move(description)) {
+  if (size_ < size) description_ += ", first " + std::to_string(size_) + " of " + std::to_string(size) + " frames";
+  else description_ += ", " + std::to_string(size_) + " frames";
+}
+
+std::optional<EvalFrame> DatasetFrameSource::next() {
+  if (next_ >= size_) return std::nullopt;
+  return to_eval_frame(get_(next_++));
+}
+
+std::string DatasetFrameSource::describe() const { return description_; }
+
+EvalFrame DatasetFrameSource::to_eval_frame(const data::DepthSample& sample) {
+  data::check_sample(sample);
+  EvalFrame frame;
+  frame.input.image = (sample.rgb * 255.0).round().clamp(0, 255).to(torch::kUInt8).permute({1, 2, 0}).contiguous();
+  frame.input.channel_order = pipeline::ChannelOrder::kRgb;
+  frame.input.K = sample.K;
+  frame.input.sparse_depth_mm = sample.sparse_depth_mm[0].contiguous();
+  frame.gt_depth_mm = sample.gt_depth_mm[0].contiguous();
+  frame.id = sample.id;
+  return frame;
+}
+
+std::unique_ptr<FrameSource> make_dataset_source(const std::string& dir, const std::string& format, int64_t max_frames) {
+  if (format != "c3vd" && format != "stereomis" && format != "h5") {
+    throw io::ConfigError("unknown data format '" + format + "' (c3vd, h5, stereomis)");
+  }
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) throw data::DataError(dir, "no such file or folder");
+  if (format == "h5") {
+    const fs::path split = fs::is_directory(dir, ec) ? fs::path(dir) / "split.json" : fs::path(dir);
+    if (!fs::is_regular_file(split, ec)) {
+      throw data::DataError(split.string(),
+                            "no split file (expected split.json with a \"test\" list, as endoddc_synth --format h5 "
+                            "writes)");
+    }
+    data::H5ListDataset dataset(split.string(), "test");
+    return std::make_unique<DatasetFrameSource>(std::move(dataset), "h5 split " + split.string() + " [test]",
+                                                max_frames);
+  }
+  if (!fs::is_directory(dir, ec)) throw data::DataError(dir, "not a folder");
+  // endoddc_synth writes train/ val/ test/ beside each other; evaluating all three would mix
+  // training frames into the test figures.
+  const fs::path test = fs::path(dir) / "test";
+  const std::string root = fs::is_directory(test, ec) ? test.string() : dir;
+  data::ImageFolderDataset dataset(root, format == "c3vd" ? data::FolderFormat::c3vd() : data::FolderFormat::stereomis());
+  return std::make_unique<DatasetFrameSource>(std::move(dataset), format + " folder " + root, max_frames);
+}
+
+// --- options, names ----------------------------------------------------------------------------
+
+const std::vector<std::string>& baseline_names() {
+  static const std::vector<std::string> kNames{"nearest", "ip_basic"};
+  return kNames;
+}
+
+void EvaluatorOptions::validate() const {
+  if (points < 0) throw EvalError("evaluator: points must be >= 0 (0 = the source's own sparse input)");
+  if (panel_frames < 0) throw EvalError("evaluator: panel_frames must be >= 0");
+  std::set<std::string> seen;
+  for (const auto& b : baselines) {
+    const auto& known = baseline_names();
+    if (std::find(known.begin(), known.end(), b) == known.end())
+      throw EvalError("evaluator: unknown baseline '" + b + "' (nearest, ip_basic)");
+    if (!seen.insert(b).second) throw EvalError("evaluator: baseline '" + b + "' given twice");
+  }
+}
+
+const std::array<const char*, 11>& metric_keys() {
+  static const std::array<const char*, 11> kKeys{"rmse_mm", "mae_mm", "irmse_per_mm", "imae_per_mm",
+                                                 "rel",     "delta1", "delta2",       "delta3",
+                                                 "delta1_02", "delta1_05", "delta1_10"};
+  return kKeys;
+}
+
+const std::vector<std::string>& frames_csv_columns() {
+  static const std::vector<std::string> kColumns = [] {
+    std::vector<std::string> c{"index", "id", "method"};
+    for (const char* k : metric_keys()) c.emplace_back(k);
+    c.insert(c.end(), {"coverage", "latency_ms", "sparse_count"});
+    return c;
+  }();
+  return kColumns;
+}
+
+std::string sanitize_id(const std::string& id) {
+  std::string out;
+  for (char c : id) {
+    const bool keep = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
+                      c == '_' || c == '-';
+    out += keep ? c : '_';
+  }
+  if (out.size() > kMaxIdChars) out = out.substr(out.size() - kMaxIdChars);
+  return out.empty() ? "frame" : out;
+}
+
+std::string panel_file_name(int64_t index, const std::string& id) {
+  std::string stem = id;
+  for (const char* ext : {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".h5"}) {
+    const std::string e = ext;
+    if (stem.size() > e.size() && stem.compare(stem.size() - e.size(), e.size(), e) == 0) {
+      stem.resize(stem.size() - e.size());
+      break;
+    }
+  }
+  char prefix[32];
+  std::snprintf(prefix, sizeof(prefix), "%04lld_", static_cast<long long>(index));
+  return prefix + sanitize_id(stem) + ".png";
+}
+
+// --- reports -----------------------------------------------------------------------------------
+
+void write_summary_json(const std::string& path, const EvalSummary& main, const std::vector<SweepPoint>& sweep) {
+  Json j = summary_block(main);
+  if (!sweep.empty()) {
+    Json blocks = Json::object();
+    for (const auto& point : sweep) blocks[std::to_string(point.points)] = summary_block(point.summary);
+    j["sweep"] = blocks;
+  }
+  write_text_file(path, j.dump(2) + "\n");
+}
+
+void write_frames_csv(const std::string& path, const EvalSummary& summary) {
+  std::string text;
+  const auto& columns = frames_csv_columns();
+  for (size_t i = 0; i < columns.size(); ++i) text += (i ? "," : "") + columns[i];
+  text += "\n";
+  for (const auto& r : summary.records) {
+    text += std::to_string(r.index) + "," + csv_field(r.id) + "," + csv_field(r.method);
+    for (double v : r.metrics.as_array()) text += "," + number(v);
+    text += "," + number(r.coverage) + "," + number(r.latency_ms) + "," + std::to_string(r.sparse_count) + "\n";
+  }
+  write_text_file(path, text);
+}
+
+// --- Evaluator ---------------------------------------------------------------------------------
+
+Evaluator::Evaluator(pipeline::CompletionPipeline& pipeline, EvaluatorOptions options)
+    : pipeline_(pipeline), options_(std::move(options)) {
+  options_.validate();
+}
+
+EvalSummary Evaluator::run(FrameSource& source) {
+  torch::NoGradGuard no_grad;
+  const auto& o = options_;
+  const size_t methods = 1 + o.baselines.size();
+  EvalSummary s;
+  s.source = source.describe();
+  s.model = pipeline_.model_name();
+  s.device = pipeline_.device().str();
+  s.precision = pipeline::to_string(pipeline_.precision());
+  s.points = o.points;
+  s.seed = o.seed;
+  const bool files = !o.out_dir.empty();
+  if (files) create_folder(o.out_dir);
+  pipeline::reset_device_peak_memory(pipeline_.device());
+
+  std::vector<MetricsAccumulator> metrics(methods);
+  std::vector<std::vector<double>> latency(methods);
+  std::array<std::vector<double>, pipeline::kPipelineStageCount> stage_ms;
+  double coverage_sum = 0.0, sparse_sum = 0.0, residual_median_sum = 0.0, residual_p90_sum = 0.0;
+
+  int64_t index = 0;
+  for (auto frame = source.next(); frame; frame = source.next(), ++index) {
+    auto skip = [&](std::string reason) {
+      s.skipped.push_back({index, frame->id, std::move(reason)});
+      if (o.progress) o.progress(index, frame->id, false);
+    };
+    torch::Tensor gt;  // [H,W] mm
+    if (auto problem = prepare_gt(*frame, gt)) {
+      skip(*problem);
+      continue;
+    }
+    const auto gt_valid = torch::isfinite(gt) & (gt > kValidDepthThresholdMm);  // [H,W]
+    const auto gt_count = gt_valid.sum().item<int64_t>();
+    if (gt_count == 0) {
+      skip("no valid ground-truth pixel");
+      continue;
+    }
+    pipeline::CompletionInput input = frame->input;
+    if (o.points > 0) {
+      // Seeded by the frame's index alone, so a frame gets the same samples in any run or subset.
+      data::Rng rng(data::mix_seed(o.seed, static_cast<uint64_t>(index)));
+      const auto clean_gt = torch::where(gt_valid, gt, torch::zeros_like(gt));
+      input.sparse_depth_mm = data::sample_uniform(clean_gt.unsqueeze(0), o.points, rng)[0].contiguous();
+      input.sparse_points_mm = torch::Tensor();
+    }
+
+    FrameOutcome out;
+    try {
+      out.completion = pipeline_.complete(input);
+    } catch (const pipeline::InputError& e) {
+      skip(e.what());
+      continue;
+    }
+    const auto& c = out.completion;
+    out.eval_mask = gt_valid & c.valid.to(torch::kCPU, torch::kBool);
+    const auto eval_count = out.eval_mask.sum().item<int64_t>();
+    if (eval_count == 0) {
+      skip("the completion is valid on none of the " + std::to_string(gt_count) + " valid ground-truth pixels");
+      continue;
+    }
+    // Zeroing the GT outside the common mask makes compute_depth_metrics judge every method on
+    // exactly these pixels.
+    const auto gt_eval = torch::where(out.eval_mask, gt, torch::zeros_like(gt));
+    const double coverage = static_cast<double>(eval_count) / static_cast<double>(gt_count);
+    out.sparse_hw = sparse_image(input, gt.size(0), gt.size(1));
+
+    FrameRecord model_record{index, frame->id, kModelMethod,
+                             compute_depth_metrics(c.depth_mm.to(torch::kCPU, torch::kFloat32), gt_eval),
+                             coverage, c.timings.total_ms, c.sparse_count};
+    out.records.push_back(model_record);
+    for (const auto& name : o.baselines) {
+      const auto started = Clock::now();
+      auto dense = run_baseline(name, out.sparse_hw.unsqueeze(0))[0];
+      const double ms = elapsed_ms(started);
+      out.records.push_back({index, frame->id, name, compute_depth_metrics(dense, gt_eval), coverage, ms, c.sparse_count});
+      out.baseline_depth.push_back(std::move(dense));
+    }
+
+    for (size_t m = 0; m < methods; ++m) {
+      metrics[m].add(out.records[m].metrics);
+      latency[m].push_back(out.records[m].latency_ms);
+    }
+    for (size_t i = 0; i < pipeline::kPipelineStageCount; ++i) stage_ms[i].push_back(c.timings.stage_ms[i]);
+    coverage_sum += coverage;
+    sparse_sum += static_cast<double>(c.sparse_count);
+    residual_median_sum += c.residual.median_abs_mm;
+    residual_p90_sum += c.residual.p90_abs_mm;
+    s.records.insert(s.records.end(), out.records.begin(), out.records.end());
+    ++s.frames;
+
+    if (files && static_cast<int64_t>(s.panel_files.size()) < o.panel_frames) {
+      DepthPanelInput panel;
+      panel.rgb = panel_rgb(input);
+      panel.sparse_depth_mm = out.sparse_hw;
+      panel.prediction = {kModelMethod, c.depth_mm, c.valid};
+      panel.gt_depth_mm = gt;
+      for (size_t b = 0; b < o.baselines.size(); ++b) panel.extras.push_back({o.baselines[b], out.baseline_depth[b], {}});
+      const auto path = (fs::path(o.out_dir) / "panels" / panel_file_name(index, frame->id)).string();
+      write_panel_png(path, render_depth_panel(panel));
+      s.panel_files.push_back(path);
+    }
+    if (o.progress) o.progress(index, frame->id, true);
+  }
+
+  if (s.frames == 0) {
+    std::string why = index == 0 ? "the source yielded no frame"
+                                 : std::to_string(index) + " frames read, all skipped (first: frame " +
+                                       std::to_string(s.skipped.front().index) + " '" + s.skipped.front().id +
+                                       "': " + s.skipped.front().reason + ")";
+    throw EvalError("no frame evaluated from " + s.source + ": " + why);
+  }
+
+  const double n = static_cast<double>(s.frames);
+  s.model_summary = {kModelMethod, metrics[0].mean(), summarize_latency(latency[0])};
+  for (size_t b = 0; b < o.baselines.size(); ++b) {
+    s.baselines.push_back({o.baselines[b], metrics[1 + b].mean(), summarize_latency(latency[1 + b])});
+  }
+  for (size_t i = 0; i < pipeline::kPipelineStageCount; ++i) s.stage_latency[i] = summarize_latency(stage_ms[i]);
+  s.coverage = coverage_sum / n;
+  s.sparse_count = sparse_sum / n;
+  s.sparse_residual_median_mm = residual_median_sum / n;
+  s.sparse_residual_p90_mm = residual_p90_sum / n;
+  s.peak_host_memory_mb = pipeline::peak_host_memory_mb();
+  s.peak_device_memory_mb = pipeline::device_peak_memory_mb(pipeline_.device());
+
+  if (files) {
+    if (o.write_csv) {
+      s.frames_csv = (fs::path(o.out_dir) / "frames.csv").string();
+      write_frames_csv(s.frames_csv, s);
+    }
+    s.summary_json = (fs::path(o.out_dir) / "summary.json").string();
+    write_summary_json(s.summary_json, s);
+  }
+  return s;
+}
+
+// --- sweep -------------------------------------------------------------------------------------
+
+SweepResult run_sweep(pipeline::CompletionPipeline& pipeline, const EvaluatorOptions& options,
+                      const FrameSourceFactory& source_factory, const std::vector<int64_t>& counts) {
+  if (counts.empty()) throw EvalError("sweep: no point counts given");
+  std::set<int64_t> seen;
+  for (const auto n : counts) {
+    if (n <= 0) throw EvalError("sweep: point counts must be positive, got " + std::to_string(n));
+    if (!seen.insert(n).second) throw EvalError("sweep: point count " + std::to_string(n) + " given twice");
+  }
+  options.validate();
+
+  SweepResult result;
+  {
+    auto source = source_factory();
+    result.main = Evaluator(pipeline, options).run(*source);
+  }
+  for (const auto n : counts) {
+    if (n == options.points) {
+      result.sweep.push_back({n, result.main});
+      continue;
+    }
+    EvaluatorOptions point_options = options;
+    point_options.points = n;
+    point_options.out_dir.clear();  // one frames.csv and one set of panels: the main run's
+    auto source = source_factory();
+    result.sweep.push_back({n, Evaluator(pipeline, point_options).run(*source)});
+  }
+  // The main run already wrote a summary without the sweep; it is replaced only now, so a run
+  // stopped half-way still leaves a consistent file.
+  if (!options.out_dir.empty()) {
+    result.main.summary_json = (fs::path(options.out_dir) / "summary.json").string();
+    write_summary_json(result.main.summary_json, result.main, result.sweep);
+  }
+  return result;
+}
+
+}  // namespace endoddc::eval

@@ -1,0 +1,233 @@
+#include "endoddc/pipeline/completion_pipeline.h"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+#include "endoddc/common/depth_constants.h"
+#include "endoddc/data/depth_sample.h"
+#include "endoddc/io/config_error.h"
+#include "endoddc/model/input_rules.h"
+#include "endoddc/model/model_options_io.h"
+#include "endoddc/model/model_weights.h"
+#include "endoddc/pipeline/device.h"
+#include "endoddc/pipeline/projection.h"
+
+namespace endoddc::pipeline {
+namespace {
+
+std::string shape_text(const torch::Tensor& t) {
+  std::ostringstream out;
+  out << t.sizes();
+  return out.str();
+}
+
+// Restores a module's training flag on scope exit.
+class EvalModeScope {
+ public:
+  explicit EvalModeScope(model::EndoDdc& model) : model_(model), was_training_(model->is_training()) {
+    if (was_training_) model_->eval();
+  }
+  ~EvalModeScope() {
+    if (was_training_) model_->train();
+  }
+
+ private:
+  model::EndoDdc& model_;
+  bool was_training_;
+};
+
+void check_intrinsics(const data::Intrinsics& K) {
+  const bool finite = std::isfinite(K.fx) && std::isfinite(K.fy) && std::isfinite(K.cx) && std::isfinite(K.cy);
+  if (!finite || K.fx <= 0.0 || K.fy <= 0.0) {
+    std::ostringstream out;
+    out << "intrinsics must have positive finite focal lengths and a finite principal point, got fx=" << K.fx
+        << " fy=" << K.fy << " cx=" << K.cx << " cy=" << K.cy;
+    throw InputError(out.str());
+  }
+}
+
+// [H,W,3] or [H,W] uint8 -> [3,H,W] float32 RGB in [0,1].
+torch::Tensor image_to_rgb(const torch::Tensor& image, ChannelOrder order) {
+  if (!image.defined()) throw InputError("no image");
+  if (image.scalar_type() != torch::kUInt8) {
+    throw InputError(std::string("image must be 8-bit (uint8), got ") + c10::toString(image.scalar_type()));
+  }
+  if (!image.device().is_cpu()) throw InputError("image must be in host memory");
+  const bool grey = image.dim() == 2;
+  if (!grey && !(image.dim() == 3 && image.size(2) == 3)) {
+    throw InputError("image must be [H,W,3] (colour) or [H,W] (grey), got " + shape_text(image));
+  }
+  if (image.size(0) < 1 || image.size(1) < 1) throw InputError("image is empty: " + shape_text(image));
+  if (grey) return image.to(torch::kFloat).div(255.0).unsqueeze(0).expand({3, -1, -1}).contiguous();
+  auto rgb = image.permute({2, 0, 1}).to(torch::kFloat).div(255.0);  // [3,H,W]
+  if (order == ChannelOrder::kBgr) rgb = rgb.flip({0});
+  return rgb.contiguous();
+}
+
+// The sparse input as a [1,H,W] float32 depth image on the image grid.
+torch::Tensor sparse_to_image(const CompletionInput& input, int64_t height, int64_t width) {
+  const bool has_image = input.sparse_depth_mm.defined(), has_points = input.sparse_points_mm.defined();
+  if (has_image == has_points) throw InputError("give sparse depth either as an image or as points (exactly one)");
+  if (has_points) {
+    const auto& points = input.sparse_points_mm;
+    if (points.dim() != 2 || points.size(1) != 3 || !points.is_floating_point()) {
+      throw InputError("sparse points must be [N,3] floating point (x,y,z mm), got " + shape_text(points));
+    }
+    return project_points(points.to(torch::kFloat), input.K, height, width).unsqueeze(0);
+  }
+  const auto& depth = input.sparse_depth_mm;
+  if (!depth.is_floating_point()) {
+    throw InputError(std::string("sparse depth must be floating point mm, got ") + c10::toString(depth.scalar_type()));
+  }
+  const auto depth_hw = depth.dim() == 3 && depth.size(0) == 1 ? depth[0] : depth;
+  if (depth_hw.dim() != 2 || depth_hw.size(0) != height || depth_hw.size(1) != width) {
+    throw InputError("sparse depth " + shape_text(depth) + " does not match the image size " + std::to_string(height) +
+                     "x" + std::to_string(width));
+  }
+  const auto depth_mm = depth_hw.to(torch::kFloat).unsqueeze(0);  // [1,H,W]
+  if (!torch::isfinite(depth_mm).all().item<bool>()) {
+    throw InputError("sparse depth has non-finite values (use 0 for pixels without a measurement)");
+  }
+  if ((depth_mm < 0).any().item<bool>()) throw InputError("sparse depth has negative values");
+  return depth_mm.contiguous();
+}
+
+// Nearest-rank percentile of a 1-D float tensor (not empty).
+double nearest_rank(const torch::Tensor& sorted, double q) {
+  const int64_t n = sorted.size(0);
+  const auto rank = static_cast<int64_t>(std::ceil(q * static_cast<double>(n))) - 1;
+  return sorted[std::clamp<int64_t>(rank, 0, n - 1)].item<double>();
+}
+
+}  // namespace
+
+void PipelineOptions::validate() const {
+  auto fail = [](const std::string& what) { throw io::ConfigError("pipeline option " + what); };
+  if (threads < 0) fail("'threads' must be >= 0");
+  for (const auto& [name, side] : {std::pair<const char*, int64_t>{"network_height", network_height},
+                                   std::pair<const char*, int64_t>{"network_width", network_width}}) {
+    if (side == 0) continue;
+    if (side < model::kMinInputSide || side % model::kInputMultiple != 0) {
+      fail(std::string("'") + name + "' must be 0 (the model's size) or a multiple of " +
+           std::to_string(model::kInputMultiple) + " of at least " + std::to_string(model::kMinInputSide) + ", got " +
+           std::to_string(side));
+    }
+  }
+  if (!(min_depth_mm >= 0.0 && min_depth_mm < max_depth_mm)) {
+    fail("'min_depth_mm' and 'max_depth_mm' must satisfy 0 <= min < max");
+  }
+  parse_precision(precision);
+}
+
+CompletionPipeline::CompletionPipeline(const PipelineOptions& options) : options_(options) {
+  options_.validate();
+  device_ = parse_device(options_.device);
+  precision_ = parse_precision(options_.precision);
+  check_precision_supported(precision_, device_);
+  if (options_.weights.empty()) {
+    model_ = model::EndoDdc(model::resolve_model_options(options_.model));
+    model_name_ = options_.model + " (random weights)";
+  } else {
+    if (!std::filesystem::exists(options_.weights)) {
+      throw io::ConfigError("weights file '" + options_.weights + "' does not exist");
+    }
+    model_ = model::load_model(options_.weights).model;
+    model_name_ = std::filesystem::path(options_.weights).filename().string();
+  }
+  model_->eval();
+  configure();
+}
+
+CompletionPipeline::CompletionPipeline(model::EndoDdc model, const PipelineOptions& options)
+    : options_(options), model_(std::move(model)) {
+  TORCH_CHECK(model_, "CompletionPipeline: undefined model");
+  options_.validate();
+  precision_ = parse_precision(options_.precision);
+  // A wrapped model stays where its owner put it (the trainer's device).
+  device_ = model_->parameters().front().device();
+  check_precision_supported(precision_, device_);
+  model_name_ = model_->options().preset;
+  configure();
+}
+
+void CompletionPipeline::configure() {
+  if (options_.threads > 0) torch::set_num_threads(static_cast<int>(options_.threads));
+  // Weights stay float32: reduced precision is autocast's business (precision.h).
+  model_->to(device_, torch::kFloat);
+  network_height_ = options_.network_height > 0 ? options_.network_height : model_->options().input_height;
+  network_width_ = options_.network_width > 0 ? options_.network_width : model_->options().input_width;
+  int64_t parameters = 0;
+  for (const auto& p : model_->parameters()) parameters += p.numel();
+  std::ostringstream name;
+  name.precision(3);
+  name << model_name_ << ", " << parameters / 1e6 << " M parameters";
+  model_name_ = name.str();
+}
+
+CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
+  const auto started = std::chrono::steady_clock::now();
+  DeviceStageTimer timer(device_);
+  CompletionResult result;
+  result.K = input.K;
+
+  timer.begin(PipelineStage::kPreprocess);
+  check_intrinsics(input.K);
+  const auto rgb = image_to_rgb(input.image, input.channel_order);  // [3,H,W] in [0,1]
+  const int64_t height = rgb.size(1), width = rgb.size(2);
+  const auto sparse_mm = sparse_to_image(input, height, width);  // [1,H,W]
+  const auto sparse_valid = sparse_mm > kValidDepthThresholdMm;   // [1,H,W]
+  result.sparse_count = sparse_valid.sum().item<int64_t>();
+  if (result.sparse_count == 0) throw InputError("no sparse depth sample in the frame");
+
+  const FrameGeometry geometry(height, width, network_height_, network_width_, options_.fit);
+  const auto network_sparse_mm = geometry.sparse_to_network(sparse_mm);  // [1,h,w]
+  if (!(network_sparse_mm > kValidDepthThresholdMm).any().item<bool>()) {
+    throw InputError("no sparse depth sample lies inside the network's view of the frame");
+  }
+  const auto network_rgb = data::imagenet_normalize(geometry.rgb_to_network(rgb));  // [3,h,w]
+  const bool cuda = device_.is_cuda();
+  // Pinned staging lets the copies overlap with queued work on a GPU.
+  auto to_device = [&](const torch::Tensor& t) {
+    return cuda ? t.unsqueeze(0).pin_memory().to(device_, /*non_blocking=*/true) : t.unsqueeze(0);
+  };
+  const auto rgb_in = to_device(network_rgb);               // [1,3,h,w]
+  const auto sparse_in = to_device(network_sparse_mm);      // [1,1,h,w]
+  timer.end(PipelineStage::kPreprocess);
+
+  torch::Tensor network_depth_mm;  // [1,h,w] float32 CPU
+  {
+    EvalModeScope eval_mode(model_);
+    AutocastScope autocast(precision_, device_);
+    model::ForwardOptions forward;
+    forward.observer = &timer;
+    network_depth_mm = model_->infer(rgb_in, sparse_in, forward).depth_mm[0];
+  }
+
+  timer.begin(PipelineStage::kPostprocess);
+  network_depth_mm = network_depth_mm.to(torch::kCPU, torch::kFloat);
+  const auto restored = geometry.depth_to_input(network_depth_mm);  // [1,H,W]
+  const auto in_range = torch::isfinite(restored.depth_mm) & (restored.depth_mm >= options_.min_depth_mm) &
+                        (restored.depth_mm <= options_.max_depth_mm);
+  const auto valid = restored.valid & in_range;  // [1,H,W]
+  result.depth_mm = torch::where(valid, restored.depth_mm, torch::zeros_like(restored.depth_mm))[0].contiguous();
+  result.valid = valid[0].contiguous();
+
+  const auto checked = sparse_valid & valid;
+  result.residual.count = checked.sum().item<int64_t>();
+  if (result.residual.count > 0) {
+    const auto errors = (restored.depth_mm.masked_select(checked) - sparse_mm.masked_select(checked)).abs();
+    const auto sorted = std::get<0>(errors.sort());
+    result.residual.median_abs_mm = nearest_rank(sorted, 0.5);
+    result.residual.p90_abs_mm = nearest_rank(sorted, 0.9);
+  }
+  timer.end(PipelineStage::kPostprocess);
+
+  result.timings.stage_ms = timer.milliseconds();
+  result.timings.total_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
+  return result;
+}
+
+}  // namespace endoddc::pipeline

@@ -1,0 +1,241 @@
+#include "evaluate/evaluate_tool.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <set>
+
+#include <CLI/CLI.hpp>
+
+#include "common/tool_main.h"
+#include "endoddc/io/config_error.h"
+
+namespace endoddc::tools {
+
+namespace {
+
+constexpr const char* kProgram = "endoddc_evaluate";
+// Skipped frames listed one per line on stderr; the rest are counted (all are in summary.json).
+constexpr size_t kMaxSkipLines = 5;
+
+std::string format_row(const std::string& name, const eval::DepthMetrics& m, const eval::LatencyStats& latency) {
+  char buf[160];
+  std::snprintf(buf, sizeof(buf), "%-10s %9.3f %9.3f %8.4f %7.4f %11.2f / %.2f\n", name.c_str(), m.rmse, m.mae, m.rel,
+                m.delta_1_25, latency.median_ms, latency.p90_ms);
+  return buf;
+}
+
+void report_skipped(const eval::EvalSummary& s, const std::string& what, std::ostream& err) {
+  for (size_t i = 0; i < s.skipped.size() && i < kMaxSkipLines; ++i) {
+    const auto& k = s.skipped[i];
+    err << kProgram << ": warning: " << what << "skipped frame " << k.index << " '" << k.id << "': " << k.reason << "\n";
+  }
+  if (s.skipped.size() > kMaxSkipLines) {
+    err << kProgram << ": warning: " << what << (s.skipped.size() - kMaxSkipLines)
+        << " more frames skipped (see summary.json)\n";
+  }
+}
+
+}  // namespace
+
+std::optional<EvaluateConfig> parse_evaluate_args(int argc, const char* const* argv, std::ostream& out,
+                                                  std::ostream& err, int& exit_code) {
+  EvaluateConfig c;
+  CLI::App app{"endoddc_evaluate: depth-completion metrics (NETWORK.md 12.5), latency and memory of the pipeline on a "
+               "dataset's test frames, beside the nearest and IP-Basic baselines"};
+  app.add_option("--data", c.data_dir, "dataset folder (its test/ split if it has one), or an h5 split file")
+      ->required();
+  app.add_option("--format", c.format, "c3vd | h5 | stereomis")->required();
+  app.add_option("--out", c.out_dir, "output folder: summary.json, frames.csv, panels/")->required();
+  auto* weights = app.add_option("--weights", c.weights, "safetensors weights (with their model options)");
+  auto* model = app.add_option("--model", c.model, "model preset (paper, small, tiny) or YAML, randomly initialised");
+  weights->excludes(model);
+  app.add_option("--points", c.points, "sparse points per frame drawn from the GT; 0 = the dataset's own sparse input");
+  app.add_option("--sweep", c.sweep, "also evaluate at these point counts, e.g. 50,500,5000,50000")->delimiter(',');
+  app.add_option("--frames", c.frames, "evaluate at most N frames (0 = all)");
+  app.add_option("--device", c.device, "cpu | cuda | cuda:N");
+  app.add_option("--precision", c.precision, "fp32 | bf16 | fp16");
+  app.add_option("--threads", c.threads, "intra-op threads (0 = libtorch's default)");
+  app.add_option("--seed", c.seed, "seed of the sparse sampling");
+  app.add_option("--panels", c.panels, "PNG panels of the first N evaluated frames");
+  app.add_option("--baselines", c.baselines, "comma-separated: nearest, ip_basic, or none")->delimiter(',');
+  app.add_option("--network-height", c.network_height, "network input height (0 = the model's)");
+  app.add_option("--network-width", c.network_width, "network input width (0 = the model's)");
+  app.add_flag("--quiet", c.quiet, "no progress output");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    exit_code = app.exit(e, out, err);
+    return std::nullopt;
+  } catch (const CLI::CallForAllHelp& e) {
+    exit_code = app.exit(e, out, err);
+    return std::nullopt;
+  } catch (const CLI::ParseError& e) {
+    err << kProgram << ": error: " << e.what() << " (see --help)\n";
+    exit_code = e.get_exit_code() != 0 ? e.get_exit_code() : 1;
+    return std::nullopt;
+  }
+  if (c.baselines.size() == 1 && c.baselines.front() == "none") c.baselines.clear();
+  return c;
+}
+
+void validate(const EvaluateConfig& c) {
+  auto fail = [](const std::string& what) { throw io::ConfigError(what); };
+  if (c.points < 0) fail("--points must be >= 0 (0 = the dataset's own sparse input)");
+  if (c.frames < 0) fail("--frames must be >= 0 (0 = all)");
+  if (c.threads < 0) fail("--threads must be >= 0");
+  if (c.panels < 0) fail("--panels must be >= 0");
+  if (c.network_height < 0 || c.network_width < 0 || (c.network_height == 0) != (c.network_width == 0)) {
+    fail("--network-height and --network-width must be given together, and positive");
+  }
+  std::set<int64_t> seen;
+  for (const auto n : c.sweep) {
+    if (n <= 0) fail("--sweep: point counts must be positive, got " + std::to_string(n));
+    if (!seen.insert(n).second) fail("--sweep: point count " + std::to_string(n) + " given twice");
+  }
+  try {
+    to_evaluator_options(c).validate();
+  } catch (const eval::EvalError& e) {
+    fail(std::string("--baselines: ") + e.what());
+  }
+}
+
+pipeline::PipelineOptions to_pipeline_options(const EvaluateConfig& c) {
+  pipeline::PipelineOptions p;
+  if (!c.weights.empty()) p.weights = c.weights;
+  else if (!c.model.empty()) p.model = c.model;
+  p.device = c.device;
+  p.precision = c.precision;
+  p.threads = c.threads;
+  p.network_height = c.network_height;
+  p.network_width = c.network_width;
+  return p;
+}
+
+eval::EvaluatorOptions to_evaluator_options(const EvaluateConfig& c) {
+  eval::EvaluatorOptions e;
+  e.points = c.points;
+  e.seed = c.seed;
+  e.baselines = c.baselines;
+  e.out_dir = c.out_dir;
+  e.panel_frames = c.panels;
+  e.write_csv = true;
+  return e;
+}
+
+std::string format_summary(const eval::EvalSummary& s, const std::vector<eval::SweepPoint>& sweep) {
+  std::string text;
+  char buf[256];
+  text += s.source + "\n";
+  std::snprintf(buf, sizeof(buf), "model %s on %s (%s); %s; %lld frames evaluated, %zu skipped; coverage %.1f %%\n",
+                s.model.c_str(), s.device.c_str(), s.precision.c_str(),
+                s.points > 0 ? (std::to_string(s.points) + " sparse points per frame (seed " + std::to_string(s.seed) + ")").c_str()
+                             : "the dataset's own sparse input",
+                static_cast<long long>(s.frames), s.skipped.size(), 100.0 * s.coverage);
+  text += buf;
+  text += "method       RMSE mm    MAE mm      REL      d1  latency ms median / p90\n";
+  text += format_row("model", s.model_summary.metrics, s.model_summary.latency);
+  for (const auto& b : s.baselines) text += format_row(b.name, b.metrics, b.latency);
+  if (!sweep.empty()) {
+    text += "sweep, RMSE mm:\n";
+    std::snprintf(buf, sizeof(buf), "%8s %10s", "points", "model");
+    text += buf;
+    for (const auto& b : s.baselines) {
+      std::snprintf(buf, sizeof(buf), " %10s", b.name.c_str());
+      text += buf;
+    }
+    text += "\n";
+    for (const auto& p : sweep) {
+      std::snprintf(buf, sizeof(buf), "%8lld %10.3f", static_cast<long long>(p.points), p.summary.model_summary.metrics.rmse);
+      text += buf;
+      for (const auto& b : p.summary.baselines) {
+        std::snprintf(buf, sizeof(buf), " %10.3f", b.metrics.rmse);
+        text += buf;
+      }
+      text += "\n";
+    }
+  }
+  if (!s.summary_json.empty()) text += "summary: " + s.summary_json + "\n";
+  return text;
+}
+
+eval::SweepResult run_evaluate(const EvaluateConfig& config, std::ostream& out, std::ostream& err) {
+  validate(config);
+  const eval::FrameSourceFactory factory = [&config] {
+    return eval::make_dataset_source(config.data_dir, config.format, config.frames);
+  };
+  auto source = factory();  // a bad folder or format fails here, before the model loads
+
+  if (config.weights.empty()) {
+    err << kProgram << ": warning: no --weights: evaluating a randomly initialised '"
+        << to_pipeline_options(config).model << "' model\n";
+  }
+  pipeline::CompletionPipeline pipeline(to_pipeline_options(config));
+
+  auto options = to_evaluator_options(config);
+  std::string phase;  // which run of a sweep the progress line belongs to
+  int64_t evaluated = 0, skipped = 0;
+  if (!config.quiet) {
+    options.progress = [&](int64_t, const std::string&, bool ok) {
+      ++(ok ? evaluated : skipped);
+      err << "\r" << phase << evaluated << " frames evaluated, " << skipped << " skipped" << std::flush;
+    };
+  }
+  auto end_progress = [&] {
+    if (!config.quiet && evaluated + skipped > 0) err << "\n";
+    evaluated = skipped = 0;
+  };
+
+  eval::SweepResult result;
+  if (config.sweep.empty()) {
+    try {
+      result.main = eval::Evaluator(pipeline, options).run(*source);
+    } catch (...) {
+      end_progress();
+      throw;
+    }
+    end_progress();
+  } else {
+    // run_sweep calls the factory for the main run, then for each count other than --points, in
+    // order; the source opened above serves the main run.
+    std::vector<int64_t> runs{config.points};
+    for (const auto n : config.sweep) {
+      if (n != config.points) runs.push_back(n);
+    }
+    size_t run = 0;
+    const eval::FrameSourceFactory sweep_factory = [&]() -> std::unique_ptr<eval::FrameSource> {
+      end_progress();
+      if (run < runs.size()) phase = runs[run] > 0 ? std::to_string(runs[run]) + " points: " : "own sparse input: ";
+      if (run++ == 0) return std::move(source);
+      return factory();
+    };
+    try {
+      result = eval::run_sweep(pipeline, options, sweep_factory, config.sweep);
+    } catch (...) {
+      end_progress();
+      throw;
+    }
+    end_progress();
+  }
+
+  report_skipped(result.main, "", err);
+  for (const auto& p : result.sweep) {
+    if (p.points != config.points) report_skipped(p.summary, std::to_string(p.points) + " points: ", err);
+  }
+  out << format_summary(result.main, result.sweep);
+  return result;
+}
+
+int evaluate_main(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
+  int exit_code = 0;
+  const auto config = parse_evaluate_args(argc, argv, out, err, exit_code);
+  if (!config) return exit_code;
+  return run_tool(
+      kProgram,
+      [&] {
+        run_evaluate(*config, out, err);
+        return 0;
+      },
+      err);
+}
+
+}  // namespace endoddc::tools

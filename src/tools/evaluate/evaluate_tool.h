@@ -1,0 +1,63 @@
+// endoddc_evaluate: the 11 metrics, latency and memory of a CompletionPipeline on the test frames
+// of a dataset folder, beside the classical baselines, with an optional sparsity sweep
+// (eval/evaluator.h). The logic of the tool, kept out of its main so tests can run it.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "endoddc/eval/evaluator.h"
+#include "endoddc/pipeline/completion_pipeline.h"
+
+namespace endoddc::tools {
+
+/// Everything the command line sets.
+struct EvaluateConfig {
+  std::string data_dir;        ///< --data
+  std::string format;          ///< --format: c3vd | h5 | stereomis
+  std::string out_dir;         ///< --out
+  std::string weights;         ///< --weights: safetensors file (excludes --model)
+  std::string model;           ///< --model: preset or YAML; empty = the pipeline's default
+  int64_t points = 500;        ///< --points: per frame from the GT; 0 = the dataset's own sparse input
+  std::vector<int64_t> sweep;  ///< --sweep 50,500,5000,50000; empty = no sweep
+  int64_t frames = 0;          ///< --frames: at most this many; 0 = all
+  std::string device = "cpu";  ///< --device
+  std::string precision = "fp32";  ///< --precision
+  int64_t threads = 2;         ///< --threads: intra-op threads (0 = libtorch's default)
+  uint64_t seed = 43;          ///< --seed of the sparse sampling
+  int64_t panels = 4;          ///< --panels: PNG panels of the first N frames
+  std::vector<std::string> baselines{"nearest", "ip_basic"};  ///< --baselines (or "none")
+  int64_t network_height = 0;  ///< --network-height: 0 = the model's input size
+  int64_t network_width = 0;   ///< --network-width
+  bool quiet = false;          ///< --quiet: no progress on stderr
+};
+
+/// Parses the command line. Returns nullopt when parsing already decided the exit status, which is
+/// then stored in `exit_code`: --help (printed on `out`, 0) or a bad command line (one line on
+/// `err`, non-zero).
+std::optional<EvaluateConfig> parse_evaluate_args(int argc, const char* const* argv, std::ostream& out,
+                                                  std::ostream& err, int& exit_code);
+
+/// Throws io::ConfigError naming the flag for a value that cannot work (negative counts, a sweep
+/// count <= 0 or repeated, only one of the network sizes, ...).
+void validate(const EvaluateConfig& config);
+pipeline::PipelineOptions to_pipeline_options(const EvaluateConfig& config);
+eval::EvaluatorOptions to_evaluator_options(const EvaluateConfig& config);
+
+/// The human summary: model vs baselines (RMSE, MAE, REL, δ1, latency median / p90), frames, the
+/// sweep's RMSE per count, and the path of summary.json.
+std::string format_summary(const eval::EvalSummary& main, const std::vector<eval::SweepPoint>& sweep);
+
+/// Opens the data (first, so a bad folder or format fails before the model loads), builds the
+/// pipeline, evaluates (with the sweep if asked), prints format_summary on `out` and progress and
+/// skipped frames on `err`. Throws what the pieces throw (eval::EvalError when no frame was
+/// evaluated, data::DataError, io::ConfigError, ...).
+eval::SweepResult run_evaluate(const EvaluateConfig& config, std::ostream& out, std::ostream& err);
+
+/// The whole tool: parse, then run_evaluate under run_tool. Returns the exit status.
+int evaluate_main(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
+
+}  // namespace endoddc::tools

@@ -1,0 +1,290 @@
+// CompletionPipeline on the tiny preset: frames of any size in, depth at the camera's resolution out,
+// typed errors for bad frames, and the same depth through every input route.
+#include "endoddc/pipeline/completion_pipeline.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <iostream>
+
+#include "endoddc/common/autocast_state.h"
+#include "endoddc/data/random.h"
+#include "endoddc/data/sparse_sampling.h"
+#include "endoddc/data/synthetic_colon.h"
+#include "endoddc/io/config_error.h"
+#include "endoddc/model/model_weights.h"
+#include "endoddc/pipeline/projection.h"
+
+namespace endoddc::pipeline {
+namespace {
+
+struct Frame {
+  CompletionInput input;
+  torch::Tensor gt_mm;  // [H,W]
+};
+
+Frame make_frame(int64_t height, int64_t width, int64_t points = 300, uint64_t seed = 3) {
+  data::ColonRenderOptions render;
+  render.height = height;
+  render.width = width;
+  const data::SyntheticColon colon(data::ColonSceneOptions{}, seed);
+  const auto rendered = colon.render(colon.path_pose(data::CameraPathOptions{}, 2), render);
+  const auto sample = data::to_depth_sample(rendered, "test");
+  data::Rng rng(seed);
+  Frame frame;
+  frame.input.image = torch::from_blob(const_cast<uint8_t*>(rendered.rgb.data()), {height, width, 3}, torch::kUInt8).clone();
+  frame.input.K = rendered.K;
+  frame.input.sparse_depth_mm = data::sample_uniform(sample.gt_depth_mm, points, rng)[0];
+  frame.gt_mm = sample.gt_depth_mm[0];
+  return frame;
+}
+
+model::EndoDdc make_model() {
+  torch::manual_seed(9);
+  model::EndoDdc model(model::preset("tiny"));
+  torch::NoGradGuard no_grad;
+  // An untrained ReLU head is near zero; a bias puts the coarse depth inside the valid range.
+  model->named_parameters()["backbone.dep_dec0.0.bias"].fill_(30.0);
+  return model;
+}
+
+PipelineOptions options_for(int64_t height, int64_t width, FitMode fit = FitMode::kCrop) {
+  PipelineOptions options;
+  options.network_height = height;
+  options.network_width = width;
+  options.fit = fit;
+  options.min_depth_mm = 0.0;
+  options.max_depth_mm = 1e6;
+  return options;
+}
+
+TEST(CompletionPipeline, CompletesAFrameAtTheNetworkSize) {
+  CompletionPipeline pipeline(make_model(), options_for(64, 96));
+  const auto frame = make_frame(64, 96);
+  const auto out = pipeline.complete(frame.input);
+  EXPECT_EQ(out.depth_mm.sizes(), (std::vector<int64_t>{64, 96}));
+  EXPECT_EQ(out.depth_mm.scalar_type(), torch::kFloat);
+  EXPECT_EQ(out.valid.scalar_type(), torch::kBool);
+  EXPECT_TRUE(out.valid.any().item<bool>());
+  EXPECT_TRUE(torch::isfinite(out.depth_mm).all().item<bool>());
+  EXPECT_TRUE((out.depth_mm.masked_select(out.valid.logical_not()) == 0).all().item<bool>());
+  EXPECT_EQ(out.K, frame.input.K);
+  EXPECT_EQ(out.sparse_count, (frame.input.sparse_depth_mm > 0).sum().item<int64_t>());
+  for (const auto stage : {PipelineStage::kPreprocess, PipelineStage::kBackbone, PipelineStage::kGru,
+                           PipelineStage::kDiffusion, PipelineStage::kSpn, PipelineStage::kPostprocess}) {
+    EXPECT_GT(out.timings.ms(stage), 0.0) << stage_name(stage);
+  }
+  double sum = 0;
+  for (double ms : out.timings.stage_ms) sum += ms;
+  EXPECT_GE(out.timings.total_ms, sum);
+}
+
+TEST(CompletionPipeline, OutputIsOnTheCameraGridWhateverTheNetworkSize) {
+  const auto frame = make_frame(90, 150);  // 3:5, network 64x96 is 2:3
+  for (const auto fit : {FitMode::kCrop, FitMode::kPad}) {
+    CompletionPipeline pipeline(make_model(), options_for(64, 96, fit));
+    const auto out = pipeline.complete(frame.input);
+    ASSERT_EQ(out.depth_mm.sizes(), (std::vector<int64_t>{90, 150}));
+    const FrameGeometry geometry(90, 150, 64, 96, fit);
+    // Exactly the pixels the network sees are valid (the depth range is open here).
+    const auto support = geometry.depth_to_input(torch::ones({1, 64, 96})).valid[0];
+    EXPECT_TRUE(torch::equal(out.valid, support)) << "fit " << static_cast<int>(fit);
+    if (fit == FitMode::kPad) EXPECT_TRUE(out.valid.all().item<bool>());
+    if (fit == FitMode::kCrop) EXPECT_FALSE(out.valid.all().item<bool>());
+  }
+}
+
+TEST(CompletionPipeline, ResidualIsTheErrorAtTheSparseSamples) {
+  CompletionPipeline pipeline(make_model(), options_for(64, 96));
+  const auto frame = make_frame(64, 96);
+  const auto out = pipeline.complete(frame.input);
+  const auto at = (frame.input.sparse_depth_mm > 0) & out.valid;
+  const auto errors =
+      std::get<0>((out.depth_mm.masked_select(at) - frame.input.sparse_depth_mm.masked_select(at)).abs().sort());
+  ASSERT_EQ(out.residual.count, errors.size(0));
+  const int64_t n = errors.size(0);
+  EXPECT_DOUBLE_EQ(out.residual.median_abs_mm, errors[(n + 1) / 2 - 1].item<double>());
+  EXPECT_DOUBLE_EQ(out.residual.p90_abs_mm, errors[static_cast<int64_t>(std::ceil(0.9 * n)) - 1].item<double>());
+  EXPECT_LE(out.residual.median_abs_mm, out.residual.p90_abs_mm);
+}
+
+TEST(CompletionPipeline, DepthOutsideTheRangeIsInvalid) {
+  auto options = options_for(64, 96);
+  const auto frame = make_frame(64, 96);
+  CompletionPipeline open(make_model(), options);
+  const auto reference = open.complete(frame.input);
+  const double median = reference.depth_mm.masked_select(reference.valid).median().item<double>();
+  options.max_depth_mm = median;
+  CompletionPipeline clipped(make_model(), options);
+  const auto out = clipped.complete(frame.input);
+  EXPECT_TRUE((out.depth_mm <= median).all().item<bool>());
+  EXPECT_TRUE(torch::equal(out.valid, reference.valid & (reference.depth_mm <= median)));
+  EXPECT_LT(out.valid.sum().item<int64_t>(), reference.valid.sum().item<int64_t>());
+}
+
+TEST(CompletionPipeline, EveryInputRouteGivesTheSameDepth) {
+  CompletionPipeline pipeline(make_model(), options_for(64, 96));
+  const auto frame = make_frame(64, 96);
+  const auto reference = pipeline.complete(frame.input);
+  // The same sparse samples as 3-D points in the optical frame.
+  CompletionInput points = frame.input;
+  points.sparse_points_mm = back_project_valid(frame.input.sparse_depth_mm, frame.input.K);
+  points.sparse_depth_mm = torch::Tensor();
+  const auto from_points = pipeline.complete(points);
+  EXPECT_TRUE(torch::equal(from_points.depth_mm, reference.depth_mm));
+  // The same image in BGR order.
+  CompletionInput bgr = frame.input;
+  bgr.image = frame.input.image.flip({2}).contiguous();
+  bgr.channel_order = ChannelOrder::kBgr;
+  EXPECT_TRUE(torch::equal(pipeline.complete(bgr).depth_mm, reference.depth_mm));
+  // A grey image is accepted as three equal channels.
+  CompletionInput grey = frame.input;
+  grey.image = frame.input.image.select(2, 1).contiguous();
+  CompletionInput grey3 = frame.input;
+  grey3.image = grey.image.unsqueeze(2).expand({-1, -1, 3}).contiguous();
+  EXPECT_TRUE(torch::equal(pipeline.complete(grey).depth_mm, pipeline.complete(grey3).depth_mm));
+  // And a repeated call is deterministic.
+  EXPECT_TRUE(torch::equal(pipeline.complete(frame.input).depth_mm, reference.depth_mm));
+}
+
+TEST(CompletionPipeline, BadFramesAreTypedErrorsAndThePipelineGoesOn) {
+  CompletionPipeline pipeline(make_model(), options_for(64, 96));
+  const auto good = make_frame(64, 96);
+  auto expect_input_error = [&](const CompletionInput& input, const std::string& fragment) {
+    try {
+      (void)pipeline.complete(input);
+      ADD_FAILURE() << "accepted a frame that should fail with '" << fragment << "'";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    }
+  };
+  auto bad = good.input;
+  bad.image = good.input.image.to(torch::kFloat);
+  expect_input_error(bad, "8-bit");
+  bad = good.input;
+  bad.image = good.input.image.narrow(2, 0, 2).contiguous();
+  expect_input_error(bad, "[H,W,3]");
+  bad = good.input;
+  bad.sparse_depth_mm = good.input.sparse_depth_mm.narrow(0, 0, 60);
+  expect_input_error(bad, "does not match the image size");
+  bad = good.input;
+  bad.sparse_depth_mm = good.input.sparse_depth_mm.clone();
+  bad.sparse_depth_mm[5][5] = std::nanf("");
+  expect_input_error(bad, "non-finite");
+  bad.sparse_depth_mm = good.input.sparse_depth_mm.clone();
+  bad.sparse_depth_mm[5][5] = -3.0f;
+  expect_input_error(bad, "negative");
+  bad = good.input;
+  bad.sparse_depth_mm = torch::zeros_like(good.input.sparse_depth_mm);
+  expect_input_error(bad, "no sparse depth sample");
+  bad = good.input;
+  bad.sparse_points_mm = torch::tensor({{0.0f, 0.0f, -10.0f}});  // behind the camera
+  bad.sparse_depth_mm = torch::Tensor();
+  expect_input_error(bad, "no sparse depth sample");
+  bad = good.input;
+  bad.sparse_points_mm = torch::zeros({4, 2});
+  bad.sparse_depth_mm = torch::Tensor();
+  expect_input_error(bad, "[N,3]");
+  bad = good.input;
+  bad.sparse_points_mm = torch::ones({4, 3});
+  expect_input_error(bad, "exactly one");
+  bad = good.input;
+  bad.K.fx = 0.0;
+  expect_input_error(bad, "focal");
+  bad = good.input;
+  bad.K.cy = std::nan("");
+  expect_input_error(bad, "principal point");
+  // Still serving good frames.
+  EXPECT_TRUE(pipeline.complete(good.input).valid.any().item<bool>());
+}
+
+TEST(CompletionPipeline, BadConfigurationIsAConfigError) {
+  auto expect_config_error = [](PipelineOptions options, const std::string& fragment) {
+    try {
+      CompletionPipeline pipeline(options);
+      ADD_FAILURE() << "accepted a configuration that should fail with '" << fragment << "'";
+    } catch (const io::ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    }
+  };
+  PipelineOptions options;
+  options.model = "tiny";
+  auto bad = options;
+  bad.device = "tpu";
+  expect_config_error(bad, "device");
+  bad = options;
+  bad.precision = "int8";
+  expect_config_error(bad, "precision");
+  bad = options;
+  bad.precision = "fp16";
+  expect_config_error(bad, "fp16 needs a CUDA device");
+  bad = options;
+  bad.model = "enormous";
+  expect_config_error(bad, "neither a model preset");
+  bad = options;
+  bad.weights = "/nonexistent/weights.safetensors";
+  expect_config_error(bad, "does not exist");
+  bad = options;
+  bad.network_height = 66;
+  expect_config_error(bad, "network_height");
+  bad = options;
+  bad.min_depth_mm = 10;
+  bad.max_depth_mm = 5;
+  expect_config_error(bad, "min_depth_mm");
+  if (!torch::cuda::is_available()) {
+    bad = options;
+    bad.device = "cuda";
+    expect_config_error(bad, "no CUDA device");
+  }
+}
+
+TEST(CompletionPipeline, LoadsWeightsWithTheirOptionsAndKeepsTheTrainersMode) {
+  const auto folder = std::filesystem::temp_directory_path() / ("endoddc_pipeline_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(folder);
+  const auto path = (folder / "tiny.safetensors").string();
+  auto model = make_model();
+  model::save_model(path, model);
+  auto options = options_for(64, 96);
+  options.weights = path;
+  CompletionPipeline loaded(options);
+  EXPECT_NE(loaded.model_name().find("tiny.safetensors"), std::string::npos);
+  EXPECT_EQ(loaded.model_options().preset, "tiny");
+  const auto frame = make_frame(64, 96);
+  model->train();  // a model wrapped by the trainer's validation
+  CompletionPipeline wrapped(model, options_for(64, 96));
+  const auto a = wrapped.complete(frame.input);
+  EXPECT_TRUE(model->is_training());  // its mode is restored after the call
+  EXPECT_TRUE(torch::equal(loaded.complete(frame.input).depth_mm, a.depth_mm));
+  std::filesystem::remove_all(folder);
+}
+
+TEST(CompletionPipeline, Bf16AutocastStaysCloseToFp32InMillimetres) {
+  const auto frame = make_frame(64, 96);
+  CompletionPipeline fp32(make_model(), options_for(64, 96));
+  auto options = options_for(64, 96);
+  options.precision = "bf16";
+  CompletionPipeline bf16(make_model(), options);
+  CompletionResult reduced;
+  try {
+    reduced = bf16.complete(frame.input);
+  } catch (const c10::Error& e) {
+    GTEST_SKIP() << "this libtorch's CPU autocast cannot run bf16: " << e.what_without_backtrace();
+  }
+  EXPECT_FALSE(autocast_enabled(false));  // the scope ended with the call
+  const auto reference = fp32.complete(frame.input);
+  const auto both = reduced.valid & reference.valid;
+  ASSERT_TRUE(both.any().item<bool>());
+  const auto difference = (reduced.depth_mm - reference.depth_mm).abs().masked_select(both);
+  // bf16 keeps 8 significant bits (relative step 2^-8 = 0.4 %): at the ~30 mm this model predicts,
+  // one rounding is ~0.12 mm; through a few dozen layers the median stays within a few steps and the
+  // worst pixel within a millimetre or two. A wrong fp32 island (timesteps, quantiles, DySPN) shows
+  // up as errors of several mm.
+  std::cout << "bf16 - fp32 depth: median " << difference.median().item<double>() << " mm, max "
+            << difference.max().item<double>() << " mm over " << difference.numel() << " pixels\n";
+  EXPECT_LT(difference.median().item<double>(), 0.5);
+  EXPECT_LT(difference.max().item<double>(), 3.0);
+}
+
+}  // namespace
+}  // namespace endoddc::pipeline
