@@ -1,8 +1,12 @@
 #include "endoddc/data/synthetic_colon_dataset.h"
 
+#include <cstring>
+#include <set>
+
 #include <gtest/gtest.h>
 
 #include "endoddc/data/data_error.h"
+#include "endoddc/data/random.h"
 #include "endoddc/data/transforms.h"
 
 namespace endoddc::data {
@@ -78,6 +82,117 @@ TEST(SyntheticColonDataset, RejectsBadOptions) {
   EXPECT_THROW(SyntheticColonDataset{o}, DataError);
   o = small_options();
   o.render.max_depth_mm = -1.0;
+  EXPECT_THROW(SyntheticColonDataset{o}, DataError);
+}
+
+uint64_t frame_hash(uint64_t h, const RenderedFrame& f) {
+  auto add = [&h](const void* data, size_t n) {
+    const auto* b = static_cast<const unsigned char*>(data);
+    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 0x100000001B3ull;
+  };
+  add(f.rgb.data(), f.rgb.size());
+  add(f.depth_mm.data(), f.depth_mm.size() * sizeof(float));
+  return h;
+}
+
+bool same_frame(const RenderedFrame& a, const RenderedFrame& b) {
+  return a.rgb == b.rgb && a.depth_mm == b.depth_mm;
+}
+
+// Without a randomization the dataset's frames are golden bytes (FNV-1a; like the renderer's own
+// golden test it pins this platform's libm): datasets of the fixed setting stay reproducible.
+// Each frame is its scene rendered with the options' fixed settings.
+TEST(SyntheticColonDataset, UnsetRandomizationLeavesTheFramesUnchanged) {
+  const SyntheticColonDataset ds(small_options());
+  uint64_t h = 0xCBF29CE484222325ull;
+  for (size_t i = 0; i < 6; ++i) h = frame_hash(h, ds.render(i));
+  EXPECT_EQ(h, 0x3a107a23e3a041ccull);
+  const auto colon = ds.scene(1);
+  const auto direct = colon->render(colon->path_pose(ds.options().path, 1), ds.options().render,
+                                    mix_seed(colon->seed(), 1000 + 1));
+  EXPECT_TRUE(same_frame(ds.render(5), direct));
+  EXPECT_EQ(ds.render_options(5).exposure, small_options().render.exposure);
+}
+
+SyntheticColonDatasetOptions randomized_options() {
+  auto o = small_options();
+  o.frames = 24;
+  o.frames_per_sequence = 4;
+  o.randomization = training_randomization();
+  return o;
+}
+
+TEST(SyntheticColonDataset, RandomizedSequencesDrawTheirOwnSettings) {
+  const SyntheticColonDataset a(randomized_options()), b(randomized_options());
+  std::set<double> exposures;
+  for (int64_t q = 0; q < 6; ++q) {
+    const auto s = a.settings(q);
+    // The settings are draw_settings() of the sequence's seed on the options' own.
+    const auto expected = draw_settings(*a.options().randomization, {a.options().scene, a.options().render},
+                                        sequence_settings_seed(a.options().seed, q));
+    EXPECT_EQ(s.render.exposure, expected.render.exposure);
+    EXPECT_EQ(s.scene.radius_mm, expected.scene.radius_mm);
+    EXPECT_EQ(s.scene.texture, expected.scene.texture);
+    EXPECT_TRUE(outside_ranges(*a.options().randomization, s).empty());
+    EXPECT_EQ(s.render.height, 32);
+    EXPECT_EQ(a.scene(q)->options().radius_mm, s.scene.radius_mm);
+    exposures.insert(s.render.exposure);
+  }
+  EXPECT_EQ(exposures.size(), 6u);
+  // Same seed, same bytes, in any reading order.
+  for (size_t i : {23u, 0u, 9u}) EXPECT_TRUE(same_frame(a.render(i), b.render(i))) << i;
+  // The frames of one sequence share its settings but not its exposure.
+  EXPECT_NE(a.render_options(4).exposure, a.render_options(5).exposure);
+  EXPECT_EQ(a.render_options(4).gamma, a.render_options(5).gamma);
+  const double factor = frame_exposure_factor(*a.options().randomization, sequence_settings_seed(17, 1), 1);
+  EXPECT_EQ(a.render_options(5).exposure, a.settings(1).render.exposure * factor);
+  // Randomized frames differ from the fixed setting's.
+  const SyntheticColonDataset fixed(small_options());
+  EXPECT_FALSE(same_frame(a.render(0), fixed.render(0)));
+  // The scene seeds are the fixed setting's: only the options of each scene are drawn.
+  EXPECT_EQ(a.scene(1)->seed(), fixed.scene(1)->seed());
+}
+
+// A sequence's settings depend on the dataset seed and the sequence index only.
+TEST(SyntheticColonDataset, SettingsDependOnlyOnSeedAndSequence) {
+  auto small = randomized_options(), large = randomized_options();
+  large.frames = 40;
+  const SyntheticColonDataset a(small), b(large);
+  for (int64_t q : {0, 3, 5}) {
+    EXPECT_EQ(a.settings(q).render.exposure, b.settings(q).render.exposure);
+    EXPECT_EQ(a.settings(q).scene.collapse, b.settings(q).scene.collapse);
+    EXPECT_EQ(a.settings(q).render.lights.size(), b.settings(q).render.lights.size());
+  }
+  EXPECT_TRUE(same_frame(a.render(13), b.render(13)));
+  auto other = randomized_options();
+  other.seed = 18;
+  EXPECT_NE(SyntheticColonDataset(other).settings(0).render.exposure, a.settings(0).render.exposure);
+}
+
+// A held-out setting applied to the dataset's own options: every sequence uses it, the image
+// size and path stay.
+TEST(SyntheticColonDataset, AppliesFixedHeldOutSettings) {
+  const auto base = randomized_options();
+  const auto o = with_fixed_settings(base, held_out(HeldOutSetting::kAll, {base.scene, base.render}));
+  EXPECT_FALSE(o.randomization.has_value());
+  SyntheticColonDataset ds(o);
+  for (int64_t q : {0, 4}) {
+    const auto s = ds.settings(q);
+    EXPECT_EQ(s.scene.texture, TissueTexture::kGranular);
+    EXPECT_EQ(s.render.auto_exposure.mode, AutoExposureMode::kPercentile);
+    EXPECT_EQ(s.scene.collapse, 0.5);
+    ASSERT_EQ(s.render.lights.size(), 1u);
+    EXPECT_EQ(s.render.height, 32);
+  }
+  const auto s = ds.get(6);
+  check_sample(s);
+  EXPECT_EQ(s.rgb.sizes(), (std::vector<int64_t>{3, 32, 40}));
+  EXPECT_GT((s.gt_depth_mm > 0).sum().item<int64_t>(), 32 * 40 / 2);
+}
+
+TEST(SyntheticColonDataset, RejectsABadRandomization) {
+  auto o = randomized_options();
+  o.randomization->gamma = {3.0, 2.0};
   EXPECT_THROW(SyntheticColonDataset{o}, DataError);
 }
 

@@ -4,26 +4,40 @@
 // rotation-minimising frame (T, N, B). A wall point is
 //     S(s, theta) = c(s) + r(s, theta) * (cos(theta) N(s) + sin(theta) B(s)),
 // with the radius
-//     r(s, theta) = R(s) * (1 - fold(s, theta)) + wall_noise(s, theta),
-// where R(s) varies slowly along the tube, fold() is a sum of haustral folds (sharp ridges at
-// jittered spacing, strongest at `fold_lobes` places round the circumference, slightly tilted) and
-// wall_noise() is periodic value noise. The centreline bends with a seeded smooth curvature.
+//     r(s, theta) = R(s) * shape(s, theta) * (1 - fold(s, theta)) + wall_noise(s, theta)
+//                   - bulges(s, theta),
+// where R(s) varies slowly along the tube, shape() flattens the cross-section (elliptic) or lets
+// one side sag inward (partly collapsed; 1 for the round default), fold() is a sum of haustral
+// folds (sharp ridges at jittered spacing, strongest at `fold_lobes` places round the
+// circumference, slightly tilted), wall_noise() is periodic value noise and bulges() a sum of
+// seeded Gaussian bumps into the lumen. The centreline bends with a seeded smooth curvature.
 //
 // Rendering. The wall is tessellated on a (s, theta) grid and, per frame, every pixel's ray is
 // intersected exactly with the first triangle it meets: a z-buffer pass finds the visible
 // triangle, then the shading pass solves the ray-plane intersection of that triangle, which gives
 // the z-depth (mm, along the optical axis) and the barycentric weights of the smooth normal and
 // texture coordinates. So the depth is exact for the rendered surface, and RGB and depth come from
-// the same intersection. Shading: a point light at the camera centre (endoscope), radiance
-//     exposure * (d_ref / r)^2 * (albedo * n.l + specular * (n.l)^shininess) + ambient * albedo,
-// (Lambert + Blinn-Phong, whose half vector equals l for a co-located light; the normal carries a
-// fine seeded micro-relief so highlights break up as on wet mucosa), natural vignetting
-// cos^k, display gamma, optional seeded sensor noise, 8-bit quantisation. The albedo is a pink
-// mucosa colour with weak value-noise mottling and darker vessel lines (iso-lines of a
-// domain-warped noise field). Plain C++, one thread, no torch in the loops.
+// the same intersection. Shading: one or more point lights (the endoscope's light guides; by
+// default one at the camera centre), each contributing the radiance
+//     exposure * strength * cone(l) * (d_ref / d)^2 * (albedo * n.l + specular * (n.h)^shininess)
+// plus ambient * albedo, where d and l are the distance and direction from the surface point to
+// the light, h the half vector between l and the direction to the camera, and cone() = cos^k of
+// the angle between the emitted ray and the guide's axis (Lambert + Blinn-Phong; for a co-located
+// light h = l; the normal carries a fine seeded micro-relief so highlights break up as on wet
+// mucosa). Lights cast no shadows: guides a few mm from the lens see almost what the camera sees.
+// Then natural vignetting cos^k, an optional Gaussian optical blur, optional automatic exposure
+// (a gain that brings a luminance statistic of the frame to a target, so absolute brightness does
+// not encode distance), display gamma, optional seeded sensor noise, 8-bit quantisation. The
+// albedo is a mucosa colour with one of several textures (TissueTexture: weak mottling with
+// vessel lines by default, iso-lines of a domain-warped noise field). Plain C++, one thread, no
+// torch in the loops.
 //
 // Determinism. Every random quantity is a function of the seed (Rng and hash64, random.h); the
-// same options and seed give the same bytes.
+// same options and seed give the same bytes. Each feature draws from its own stream of the seed,
+// so enabling one leaves the others' random numbers alone, and the default options (round tube,
+// no bulges, mottled texture, one isotropic light at the lens, no blur, no automatic exposure)
+// take the plain path of the renderer, whose frames a golden test pins: datasets written with
+// the defaults stay reproducible.
 #pragma once
 
 #include <array>
@@ -37,6 +51,39 @@
 #include "endoddc/data/intrinsics.h"
 
 namespace endoddc::data {
+
+/// Albedo patterns of the wall (ColonSceneOptions::texture). Each is described by its effect on
+/// the linear albedo A(s, theta) (SyntheticColon::albedo_rgb), which the tests check.
+enum class TissueTexture {
+  /// Weak value-noise mottling (mottle_contrast) and sparse darker vessel lines (vessel_contrast):
+  /// the default.
+  kMottled,
+  /// A dense, dark vessel network: the large and fine vessel fields at full weight plus a
+  /// capillary field, 1.6 times wider than vessel_width and 1.5 times vessel_contrast (at most 1),
+  /// mottling halved. At least twice the wall area of kMottled is darkened by vessels.
+  kVascular,
+  /// Low texture (where stereo matching and feature tracking fail): mottling at a quarter of
+  /// mottle_contrast and no vessels. The albedo's spread is at most a quarter of kMottled's.
+  kSmooth,
+  /// Granular / speckled mucosa: fine granules (granule_contrast, granule_scale_mm) on the
+  /// mottling, vessels at a third of vessel_contrast. At least twice kMottled's fine-scale
+  /// variation (albedo change over a quarter millimetre).
+  kGranular,
+};
+/// "mottled", "vascular", "smooth" or "granular".
+const char* texture_name(TissueTexture texture);
+
+/// Colour families of mucosa: base linear albedos (ColonSceneOptions::albedo_rgb).
+enum class TissueColour {
+  kPink,       ///< healthy pink mucosa {0.85, 0.22, 0.13} (the default albedo)
+  kPale,       ///< pale, less perfused mucosa {0.80, 0.42, 0.34}
+  kDeepRed,    ///< inflamed, strongly perfused mucosa {0.70, 0.10, 0.07}
+  kYellowish,  ///< bile-stained or poorly cleansed wall {0.80, 0.52, 0.20}
+};
+/// The base linear albedo of a colour family.
+std::array<double, 3> tissue_albedo_rgb(TissueColour colour);
+/// "pink", "pale", "deep_red" or "yellowish".
+const char* colour_name(TissueColour colour);
 
 /// Geometry and appearance of one colon. Lengths in mm, relative amounts as fractions.
 struct ColonSceneOptions {
@@ -61,17 +108,39 @@ struct ColonSceneOptions {
   double fold_lobe_contrast = 0.6;      ///< 0 = uniform ring; 1 = fold vanishes between the lobes
   double fold_tilt = 0.15;              ///< axial shift of a fold round the circumference, fraction of R
 
+  // Cross-section shape: shape(s, theta) = (1 + flattening * cos(2 (theta - phi(s))))
+  //                                       * (1 - a(s) * max(0, cos(theta - psi(s)))^2).
+  // The orientations phi, psi drift by up to +-45 degrees from a seeded start and a(s) wanders in
+  // [0, collapse], all with shape_wavelength_mm. The camera path follows the lumen's centre (see
+  // CameraPathOptions).
+  double flattening = 0.0;              ///< elliptic flattening: narrow / wide radius (1 - f) / (1 + f); 0 = round, < 0.5
+  double collapse = 0.0;                ///< largest inward sag of one side, fraction of R (0 = none, < 0.7)
+  double shape_wavelength_mm = 120.0;   ///< typical wavelength of phi, psi and a(s) along the tube
+
+  // Local bulges into the lumen (mucosal swellings, small polyps): Gaussian bumps at seeded
+  // places, bulges(s, theta) = sum_k h_k exp(-(ds^2 + (radius_mm * dtheta)^2) / (2 w^2)).
+  double bulges_per_100mm = 0.0;        ///< mean number of bulges per 100 mm of tube; 0 = none
+  double bulge_height_mm = 2.0;         ///< largest height h_k (each bulge draws 0.5..1 of it), < radius_mm / 2
+  double bulge_width_mm = 3.0;          ///< Gaussian sigma w on the wall (mm along s and round the wall)
+
   // Wall displacement.
   double wall_noise_mm = 0.7;           ///< amplitude of the radial value noise
   double wall_noise_scale_mm = 7.0;     ///< its lattice spacing
 
-  // Mucosa texture (texture coordinates are s and the arc length R * theta).
-  std::array<double, 3> albedo_rgb{0.85, 0.22, 0.13};  ///< mean mucosa reflectance (linear RGB)
+  // Mucosa texture (texture coordinates are s and the arc length R * theta). The albedo is
+  // clamped to [0, 1].
+  TissueTexture texture = TissueTexture::kMottled;     ///< albedo pattern (see TissueTexture)
+  std::array<double, 3> albedo_rgb{0.85, 0.22, 0.13};  ///< mean mucosa reflectance (linear RGB; tissue_albedo_rgb)
   double mottle_contrast = 0.08;        ///< relative albedo change of the mottling
   double mottle_scale_mm = 3.0;         ///< lattice spacing of the mottling
   double vessel_contrast = 0.45;        ///< albedo loss at a vessel's centre
+  /// Fraction of vessel_contrast each channel loses at a vessel (blood absorbs green and blue far
+  /// more than red).
+  std::array<double, 3> vessel_absorption_rgb{0.35, 0.9, 0.8};
   double vessel_scale_mm = 7.0;         ///< lattice spacing of the large-vessel noise field
   double vessel_width = 0.05;           ///< vessel half-width, in units of that field's range
+  double granule_contrast = 0.35;       ///< kGranular: relative albedo change of the granules, [0, 1)
+  double granule_scale_mm = 0.5;        ///< kGranular: lattice spacing of the granules
   double bump_slope = 0.08;             ///< slope (rad) of the mucosa's micro-relief (breaks up highlights)
   double bump_scale_mm = 1.2;           ///< lattice spacing of that relief
 
@@ -80,9 +149,49 @@ struct ColonSceneOptions {
   int mesh_segments = 160;              ///< vertices round the circumference
 
   /// Throws DataError("ColonSceneOptions", ...) for values that make no tube (negative sizes,
-  /// curvature high enough for the wall to fold onto itself, ...).
+  /// curvature high enough for the wall to fold onto itself, flattening >= 0.5, collapse >= 0.7,
+  /// bulges reaching half the radius, an unknown texture, ...).
   void validate() const;
 };
+
+/// One light source of the endoscope tip (a light-guide exit), in the camera frame (x right,
+/// y down, z along the optical axis; mm).
+struct LightGuide {
+  std::array<double, 3> position_mm{0.0, 0.0, 0.0};  ///< exit position (within kMaxLightOffsetMm); 0 = at the lens
+  std::array<double, 3> direction{0.0, 0.0, 1.0};    ///< axis of its emission cone (normalised here)
+  double strength = 1.0;          ///< radiant intensity, relative to the light `exposure` refers to
+  /// Emission falls off as cos^k of the angle between the emitted ray and `direction` (and is
+  /// zero behind the exit); 0 = isotropic (no fall-off, also behind).
+  double falloff_exponent = 0.0;
+};
+
+/// How the frame's linear radiance is scaled before gamma, as a camera's auto exposure does.
+enum class AutoExposureMode {
+  kNone,        ///< fixed exposure: brightness falls off with distance as rendered
+  kMean,        ///< the mean luminance of the frame is brought to `target`
+  kPercentile,  ///< the `percentile` quantile of the luminance is brought to `target`
+};
+/// "none", "mean" or "percentile".
+const char* auto_exposure_name(AutoExposureMode mode);
+
+/// Automatic exposure: gain = clamp(target / statistic, min_gain, max_gain), where the statistic
+/// is taken over every pixel of the frame (what the sensor sees, after vignetting and blur) on
+/// the linear luminance Y = 0.2126 R + 0.7152 G + 0.0722 B. It meters all pixels, not only those
+/// with valid depth: a camera cannot know the depth label's range (max_depth_mm).
+struct AutoExposureOptions {
+  AutoExposureMode mode = AutoExposureMode::kNone;
+  double target = 0.08;       ///< linear luminance the statistic is brought to (0.08 ~ 0.32 after gamma 2.2)
+  double percentile = 0.95;   ///< kPercentile: quantile in (0, 1)
+  double min_gain = 0.05;     ///< gain limits of the sensor (linear factors)
+  double max_gain = 20.0;
+};
+
+/// Most light sources ColonRenderOptions::lights may hold.
+constexpr size_t kMaxLightGuides = 4;
+/// Farthest a light guide may sit from the lens (mm): farther is no endoscope tip.
+constexpr double kMaxLightOffsetMm = 20.0;
+/// Largest optical blur (pixels).
+constexpr double kMaxBlurSigmaPx = 20.0;
 
 /// Camera, light and sensor of a rendered frame.
 struct ColonRenderOptions {
@@ -94,18 +203,24 @@ struct ColonRenderOptions {
   double near_mm = 0.5;             ///< near clipping distance
   double view_range_mm = 180.0;     ///< tube arc length rendered ahead of the camera (rays
                                     ///< beyond it see a dim far-lumen colour and have depth 0)
-  double exposure = 0.9;            ///< linear radiance of a white wall facing the camera at d_ref
+  double exposure = 0.9;            ///< linear radiance of a white wall facing a strength-1 light at d_ref
   double reference_distance_mm = 16.0;  ///< d_ref of the inverse-square fall-off
+  /// The tip's light sources (1 to kMaxLightGuides); the default is one at the lens.
+  std::vector<LightGuide> lights = std::vector<LightGuide>(1);
   double specular = 0.5;            ///< peak specular reflectance (white, wet mucosa)
   double shininess = 150.0;         ///< Blinn-Phong exponent: larger = smaller, sharper highlights
   double ambient = 0.01;            ///< light that reaches everything (scattering)
   double vignetting_exponent = 4.0; ///< cos^k fall-off off the optical axis; 0 = none
+  double blur_sigma_px = 0.0;       ///< Gaussian optical blur of the RGB (sigma, pixels, <= kMaxBlurSigmaPx); 0 = none. Depth stays exact.
+  AutoExposureOptions auto_exposure;  ///< default: none (fixed exposure)
   double gamma = 2.2;               ///< display gamma (value = linear^(1/gamma))
   double sensor_noise = 0.0;        ///< std. dev. of additive Gaussian noise on [0,1] values
 
   /// The intrinsics this frame uses (the explicit ones or C3VD scaled).
   Intrinsics resolved_intrinsics() const;
-  /// Throws DataError("ColonRenderOptions", ...) for an empty image or a non-physical value.
+  /// Throws DataError("ColonRenderOptions", ...) for an empty image or a non-physical value
+  /// (including no light guide or more than kMaxLightGuides, a guide beyond kMaxLightOffsetMm,
+  /// all strengths 0, an auto-exposure percentile outside (0, 1) or min_gain > max_gain).
   void validate() const;
 };
 
@@ -115,9 +230,11 @@ struct CameraPose {
   std::array<double, 3> position_mm{0, 0, 0};                 ///< camera centre in the world
 };
 
-/// A smooth camera path along the tube: the camera at arc length s sits near the centreline and
-/// looks down the lumen, with seeded slow lateral offsets, wobble and roll. Consecutive frames are
-/// step_mm apart, so sequences are temporally coherent.
+/// A smooth camera path along the tube: the camera at arc length s sits near the lumen's centre
+/// and looks down the lumen, with seeded slow lateral offsets, wobble and roll. Consecutive frames
+/// are step_mm apart, so sequences are temporally coherent. The lumen's centre is the centreline,
+/// moved away from a collapsed side by half the sag; the offset shrinks with the narrowest
+/// half-width of a flattened or collapsed cross-section, so the camera stays inside the wall.
 struct CameraPathOptions {
   double start_mm = 20.0;          ///< arc length of frame 0
   double step_mm = 1.0;            ///< arc length between consecutive frames
@@ -166,6 +283,8 @@ class SyntheticColon {
   double radius_mm(double s_mm, double theta) const;
   /// Wall point S(s, theta) in world mm.
   std::array<double, 3> surface_point(double s_mm, double theta) const;
+  /// Linear albedo (RGB in [0, 1]) of the wall at (s, theta): the texture the renderer shades.
+  std::array<double, 3> albedo_rgb(double s_mm, double theta) const;
 
   /// Pose of the camera on a path when it is at arc length s.
   CameraPose camera_pose(const CameraPathOptions& path, double s_mm) const;

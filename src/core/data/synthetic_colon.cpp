@@ -20,6 +20,8 @@ constexpr uint64_t kFoldStream = 3;
 constexpr uint64_t kWallNoiseStream = 4;
 constexpr uint64_t kTextureStream = 5;
 constexpr uint64_t kPathStream = 6;
+constexpr uint64_t kShapeStream = 7;
+constexpr uint64_t kBulgeStream = 8;
 // A fold's ridge is negligible (exp(-16)) beyond this many half-widths.
 constexpr double kFoldReach = 4.0;
 // Folds never close the lumen: their summed relative height is capped.
@@ -30,6 +32,26 @@ constexpr double kMaxCurvatureRadius = 0.8;
 constexpr int kCodeBins = 4096;
 // Specular terms below this are skipped (saves a pow per pixel).
 constexpr double kSpecularCutoff = 1e-4;
+// Limits of the cross-section shape: beyond them the narrow axis or the collapsed side pinches
+// the lumen (with folds on top) and leaves the camera path no room.
+constexpr double kMaxFlattening = 0.5;
+constexpr double kMaxCollapse = 0.7;
+// How far (radians) the flattening and collapse orientations drift from their seeded start.
+constexpr double kShapeDrift = 0.25 * M_PI;
+// A bulge is negligible (exp(-8)) beyond this many sigmas.
+constexpr double kBulgeReach = 4.0;
+// Blur kernels reach this many sigmas (the cut tail weighs 0.3 %).
+constexpr double kBlurReach = 3.0;
+// Linear luminance (Rec. 709 primaries) that automatic exposure meters.
+constexpr double kLumaR = 0.2126, kLumaG = 0.7152, kLumaB = 0.0722;
+// Texture constants (TissueTexture documents their effect).
+constexpr double kVascularWidth = 1.6;       // vessel width factor of kVascular
+constexpr double kVascularContrast = 1.5;    // its vessel darkening, factor on vessel_contrast
+constexpr double kVascularMottle = 0.5;      // its mottling, fraction of mottle_contrast
+constexpr double kCapillaryScale = 0.2;      // capillary lattice, fraction of vessel_scale_mm
+constexpr double kCapillaryWeight = 0.7;     // their darkening relative to large vessels
+constexpr double kSmoothMottle = 0.25;       // kSmooth's mottling, fraction of mottle_contrast
+constexpr double kGranularVessels = 1.0 / 3.0;  // kGranular's vessel contrast, fraction
 
 void require(bool ok, const char* where, const std::string& what) {
   if (!ok) throw DataError(where, what);
@@ -65,6 +87,12 @@ class SmoothCurve {
   std::vector<Wave> waves_;
 };
 
+struct Bulge {
+  double s;       // arc length of its centre
+  double theta;   // angle of its centre
+  double height;  // mm, into the lumen
+};
+
 struct Fold {
   double s;           // arc length of the ridge
   double height;      // fraction of R(s)
@@ -95,7 +123,129 @@ CamVertex lerp(const CamVertex& a, const CamVertex& b, double t) {
   return r;
 }
 
+/// Separable Gaussian blur of an interleaved H x W x 3 buffer in place. Edge pixels are
+/// replicated: the optics image the scene beyond the border too, and the edge is the closest
+/// stand-in for it.
+void gaussian_blur(std::vector<double>& image, int64_t H, int64_t W, double sigma) {
+  const int64_t radius = std::max<int64_t>(1, static_cast<int64_t>(std::ceil(kBlurReach * sigma)));
+  std::vector<double> weight(static_cast<size_t>(2 * radius + 1));
+  double total = 0.0;
+  for (int64_t k = -radius; k <= radius; ++k) {
+    weight[static_cast<size_t>(k + radius)] = std::exp(-0.5 * k * k / (sigma * sigma));
+    total += weight[static_cast<size_t>(k + radius)];
+  }
+  for (auto& w : weight) w /= total;
+  std::vector<double> tmp(image.size());
+  // Rows into tmp.
+  for (int64_t y = 0; y < H; ++y) {
+    const double* row = &image[static_cast<size_t>(y * W * 3)];
+    double* dst = &tmp[static_cast<size_t>(y * W * 3)];
+    for (int64_t x = 0; x < W; ++x) {
+      double acc[3] = {0.0, 0.0, 0.0};
+      for (int64_t k = -radius; k <= radius; ++k) {
+        const double* q = row + std::clamp<int64_t>(x + k, 0, W - 1) * 3;
+        const double w = weight[static_cast<size_t>(k + radius)];
+        acc[0] += w * q[0];
+        acc[1] += w * q[1];
+        acc[2] += w * q[2];
+      }
+      dst[x * 3] = acc[0];
+      dst[x * 3 + 1] = acc[1];
+      dst[x * 3 + 2] = acc[2];
+    }
+  }
+  // Columns back into image, a whole row at a time (contiguous reads).
+  const int64_t row_len = W * 3;
+  for (int64_t y = 0; y < H; ++y) {
+    double* dst = &image[static_cast<size_t>(y * row_len)];
+    std::fill(dst, dst + row_len, 0.0);
+    for (int64_t k = -radius; k <= radius; ++k) {
+      const double* src = &tmp[static_cast<size_t>(std::clamp<int64_t>(y + k, 0, H - 1) * row_len)];
+      const double w = weight[static_cast<size_t>(k + radius)];
+      for (int64_t i = 0; i < row_len; ++i) dst[i] += w * src[i];
+    }
+  }
+}
+
+/// The automatic-exposure gain for a linear H x W x 3 frame (AutoExposureOptions).
+double auto_exposure_gain(const std::vector<double>& linear, const AutoExposureOptions& ae) {
+  const size_t n = linear.size() / 3;
+  if (n == 0) return 1.0;
+  double statistic = 0.0;
+  if (ae.mode == AutoExposureMode::kMean) {
+    double sum = 0.0;
+    for (size_t i = 0; i < n; ++i) {
+      sum += kLumaR * linear[3 * i] + kLumaG * linear[3 * i + 1] + kLumaB * linear[3 * i + 2];
+    }
+    statistic = sum / static_cast<double>(n);
+  } else {
+    std::vector<double> luma(n);
+    for (size_t i = 0; i < n; ++i) {
+      luma[i] = kLumaR * linear[3 * i] + kLumaG * linear[3 * i + 1] + kLumaB * linear[3 * i + 2];
+    }
+    const auto k = static_cast<size_t>(std::floor(ae.percentile * static_cast<double>(n - 1)));
+    std::nth_element(luma.begin(), luma.begin() + static_cast<std::ptrdiff_t>(k), luma.end());
+    statistic = luma[k];
+  }
+  if (!(statistic > 0.0)) return ae.max_gain;
+  return std::clamp(ae.target / statistic, ae.min_gain, ae.max_gain);
+}
+
 }  // namespace
+
+const char* texture_name(TissueTexture texture) {
+  switch (texture) {
+    case TissueTexture::kMottled:
+      return "mottled";
+    case TissueTexture::kVascular:
+      return "vascular";
+    case TissueTexture::kSmooth:
+      return "smooth";
+    case TissueTexture::kGranular:
+      return "granular";
+  }
+  return "?";
+}
+
+std::array<double, 3> tissue_albedo_rgb(TissueColour colour) {
+  switch (colour) {
+    case TissueColour::kPink:
+      return {0.85, 0.22, 0.13};
+    case TissueColour::kPale:
+      return {0.80, 0.42, 0.34};
+    case TissueColour::kDeepRed:
+      return {0.70, 0.10, 0.07};
+    case TissueColour::kYellowish:
+      return {0.80, 0.52, 0.20};
+  }
+  return {0.85, 0.22, 0.13};
+}
+
+const char* colour_name(TissueColour colour) {
+  switch (colour) {
+    case TissueColour::kPink:
+      return "pink";
+    case TissueColour::kPale:
+      return "pale";
+    case TissueColour::kDeepRed:
+      return "deep_red";
+    case TissueColour::kYellowish:
+      return "yellowish";
+  }
+  return "?";
+}
+
+const char* auto_exposure_name(AutoExposureMode mode) {
+  switch (mode) {
+    case AutoExposureMode::kNone:
+      return "none";
+    case AutoExposureMode::kMean:
+      return "mean";
+    case AutoExposureMode::kPercentile:
+      return "percentile";
+  }
+  return "?";
+}
 
 void ColonSceneOptions::validate() const {
   const char* w = "ColonSceneOptions";
@@ -117,7 +267,13 @@ void ColonSceneOptions::validate() const {
           w, "fold_width_mm > 0, fold_lobes >= 0, fold_lobe_contrast in [0, 1], fold_tilt >= 0");
   require(wall_noise_mm >= 0.0 && wall_noise_mm < 0.5 * radius_mm && wall_noise_scale_mm > 0.0, w,
           "wall_noise_mm must be in [0, radius/2) and wall_noise_scale_mm > 0");
-  const double max_radius = radius_mm * (1.0 + radius_variation) + wall_noise_mm;
+  require(flattening >= 0.0 && flattening < kMaxFlattening, w, "flattening must be in [0, 0.5)");
+  require(collapse >= 0.0 && collapse < kMaxCollapse, w, "collapse must be in [0, 0.7)");
+  require(shape_wavelength_mm > 0.0, w, "shape_wavelength_mm must be positive");
+  require(bulges_per_100mm >= 0.0 && bulge_height_mm >= 0.0 && bulge_height_mm < 0.5 * radius_mm &&
+              bulge_width_mm > 0.0,
+          w, "bulges_per_100mm must be >= 0, bulge_height_mm in [0, radius/2) and bulge_width_mm > 0");
+  const double max_radius = radius_mm * (1.0 + radius_variation) * (1.0 + flattening) + wall_noise_mm;
   require(std::sqrt(2.0) * curvature_per_mm * max_radius < kMaxCurvatureRadius, w,
           "curvature_per_mm too high for the radius: the wall would fold onto itself");
   for (double a : albedo_rgb) require(a >= 0.0 && a <= 1.0, w, "albedo_rgb must be in [0, 1]");
@@ -127,6 +283,14 @@ void ColonSceneOptions::validate() const {
   require(vessel_contrast >= 0.0 && vessel_contrast <= 1.0 && vessel_scale_mm > 0.0 &&
               vessel_width > 0.0,
           w, "vessel_contrast must be in [0, 1], vessel_scale_mm and vessel_width > 0");
+  for (double a : vessel_absorption_rgb) {
+    require(a >= 0.0 && a <= 1.0, w, "vessel_absorption_rgb must be in [0, 1]");
+  }
+  require(granule_contrast >= 0.0 && granule_contrast < 1.0 && granule_scale_mm > 0.0, w,
+          "granule_contrast must be in [0, 1) and granule_scale_mm > 0");
+  require(texture == TissueTexture::kMottled || texture == TissueTexture::kVascular ||
+              texture == TissueTexture::kSmooth || texture == TissueTexture::kGranular,
+          w, "unknown texture");
 }
 
 Intrinsics ColonRenderOptions::resolved_intrinsics() const {
@@ -145,6 +309,27 @@ void ColonRenderOptions::validate() const {
   require(exposure > 0.0 && reference_distance_mm > 0.0 && specular >= 0.0 && shininess >= 1.0 &&
               ambient >= 0.0 && vignetting_exponent >= 0.0 && gamma > 0.0 && sensor_noise >= 0.0,
           w, "light and sensor parameters must be non-negative (shininess >= 1, gamma > 0)");
+  require(!lights.empty() && lights.size() <= kMaxLightGuides, w, "lights must hold 1 to 4 light guides");
+  double total_strength = 0.0;
+  for (const auto& l : lights) {
+    const Vec3 p(l.position_mm), d(l.direction);
+    require(std::isfinite(norm2(p)) && std::sqrt(norm2(p)) <= kMaxLightOffsetMm, w,
+            "a light guide's position_mm must lie within 20 mm of the lens");
+    require(std::isfinite(norm2(d)) && norm2(d) > 0.0, w, "a light guide's direction must be non-zero");
+    require(l.strength >= 0.0 && std::isfinite(l.strength) && l.falloff_exponent >= 0.0 &&
+                std::isfinite(l.falloff_exponent),
+            w, "a light guide's strength and falloff_exponent must be finite and >= 0");
+    total_strength += l.strength;
+  }
+  require(total_strength > 0.0, w, "the light guides' strengths must not all be 0");
+  require(blur_sigma_px >= 0.0 && blur_sigma_px <= kMaxBlurSigmaPx, w, "blur_sigma_px must be in [0, 20]");
+  const auto& ae = auto_exposure;
+  require(ae.mode == AutoExposureMode::kNone || ae.mode == AutoExposureMode::kMean ||
+              ae.mode == AutoExposureMode::kPercentile,
+          w, "unknown auto_exposure.mode");
+  require(ae.target > 0.0 && ae.percentile > 0.0 && ae.percentile < 1.0 && ae.min_gain > 0.0 &&
+              ae.max_gain >= ae.min_gain && std::isfinite(ae.max_gain),
+          w, "auto_exposure needs target > 0, percentile in (0, 1) and 0 < min_gain <= max_gain");
 }
 
 struct SyntheticColon::Impl {
@@ -156,8 +341,13 @@ struct SyntheticColon::Impl {
   std::vector<Vec3> c, t, n, b;
   SmoothCurve radius_curve;
   std::vector<Fold> folds;
+  // Cross-section shape: orientations phi (flattening) and psi (collapse), collapse amount a(s).
+  double flatten_phase0 = 0.0, collapse_phase0 = 0.0;
+  SmoothCurve flatten_drift, collapse_drift, collapse_amount_curve;
+  std::vector<Bulge> bulges;  // sorted by s
   NoiseField wall_noise, wall_noise_fine;
   NoiseField mottle, vessel_warp, vessel, vessel_fine, bump;
+  NoiseField capillary, granule;  // kVascular, kGranular only
   std::vector<float> vertex_pos;     // rings * cols * 3, world mm
   std::vector<float> vertex_normal;  // rings * cols * 3, inward unit normal
   std::vector<double> column_theta;  // cols
@@ -184,11 +374,58 @@ struct SyntheticColon::Impl {
     return std::min(sum, kMaxFoldFraction);
   }
 
+  bool shaped() const { return o.flattening > 0.0 || o.collapse > 0.0; }
+  double flatten_phase(double s) const { return flatten_phase0 + kShapeDrift * flatten_drift(s); }
+  double collapse_phase(double s) const { return collapse_phase0 + kShapeDrift * collapse_drift(s); }
+  double collapse_amount(double s) const { return o.collapse * (0.5 + 0.5 * collapse_amount_curve(s)); }
+
+  // shape(s, theta) of the header.
+  double shape(double s, double theta) const {
+    double f = 1.0;
+    if (o.flattening > 0.0) f *= 1.0 + o.flattening * std::cos(2.0 * (theta - flatten_phase(s)));
+    if (o.collapse > 0.0) {
+      const double c = std::cos(theta - collapse_phase(s));
+      if (c > 0.0) f *= 1.0 - collapse_amount(s) * c * c;
+    }
+    return f;
+  }
+
+  // The smallest shape() round the circumference, bounded from below: the camera's lateral room.
+  double narrowest_shape(double s) const {
+    return (1.0 - o.flattening) * (1.0 - 0.5 * collapse_amount(s));
+  }
+
+  // The lumen's centre at s: the centreline moved away from a collapsed side by half its sag.
+  Vec3 lumen_centre(double s) const {
+    const auto f = frame_at(s);
+    const double psi = collapse_phase(s);
+    const double shift = o.collapse > 0.0 ? 0.5 * collapse_amount(s) * mean_radius(s) : 0.0;
+    return Vec3(f.point) - (Vec3(f.normal) * std::cos(psi) + Vec3(f.binormal) * std::sin(psi)) * shift;
+  }
+
+  double bulge_depth(double s, double theta) const {
+    const double reach = kBulgeReach * o.bulge_width_mm;
+    auto it = std::lower_bound(bulges.begin(), bulges.end(), s - reach,
+                               [](const Bulge& b, double v) { return b.s < v; });
+    const double inv_two_w2 = 0.5 / (o.bulge_width_mm * o.bulge_width_mm);
+    double sum = 0.0;
+    for (; it != bulges.end() && it->s <= s + reach; ++it) {
+      const double ds = s - it->s;
+      const double arc = o.radius_mm * std::remainder(theta - it->theta, kTwoPi);
+      sum += it->height * std::exp(-(ds * ds + arc * arc) * inv_two_w2);
+    }
+    return sum;
+  }
+
   double radius(double s, double theta) const {
     const double y = theta / kTwoPi;
     const double noise = 0.7 * wall_noise.eval(s / o.wall_noise_scale_mm, y) +
                          0.3 * wall_noise_fine.eval(2.0 * s / o.wall_noise_scale_mm, y);
-    return mean_radius(s) * (1.0 - fold_fraction(s, theta)) + o.wall_noise_mm * noise;
+    double base = mean_radius(s);
+    if (shaped()) base *= shape(s, theta);
+    double r = base * (1.0 - fold_fraction(s, theta)) + o.wall_noise_mm * noise;
+    if (!bulges.empty()) r -= bulge_depth(s, theta);
+    return r;
   }
 
   Vec3 point(int ring, double theta) const {
@@ -236,6 +473,29 @@ struct SyntheticColon::Impl {
     }
   }
 
+  void build_shape(Rng& rng) {
+    flatten_phase0 = rng.uniform(0.0, kTwoPi);
+    collapse_phase0 = rng.uniform(0.0, kTwoPi);
+    flatten_drift = SmoothCurve(rng, o.shape_wavelength_mm);
+    collapse_drift = SmoothCurve(rng, o.shape_wavelength_mm);
+    collapse_amount_curve = SmoothCurve(rng, o.shape_wavelength_mm);
+  }
+
+  void build_bulges(Rng& rng) {
+    if (!(o.bulges_per_100mm > 0.0) || !(o.bulge_height_mm > 0.0)) return;
+    const double mean_gap = 100.0 / o.bulges_per_100mm;
+    // Exponential gaps: bulge centres form a Poisson process along the tube.
+    double s = -mean_gap * std::log(1.0 - rng.uniform());
+    while (s < o.length_mm + kBulgeReach * o.bulge_width_mm) {
+      Bulge b;
+      b.s = s;
+      b.theta = rng.uniform(0.0, kTwoPi);
+      b.height = o.bulge_height_mm * rng.uniform(0.5, 1.0);
+      bulges.push_back(b);
+      s += -mean_gap * std::log(1.0 - rng.uniform());
+    }
+  }
+
   void build_textures() {
     const double circumference = kTwoPi * o.radius_mm;
     auto field = [&](double scale_mm, uint64_t stream) {
@@ -250,6 +510,10 @@ struct SyntheticColon::Impl {
     vessel = field(o.vessel_scale_mm, kTextureStream * 100 + 3);
     vessel_fine = field(0.4 * o.vessel_scale_mm, kTextureStream * 100 + 4);
     bump = field(o.bump_scale_mm, kTextureStream * 100 + 5);
+    if (o.texture == TissueTexture::kVascular) {
+      capillary = field(kCapillaryScale * o.vessel_scale_mm, kTextureStream * 100 + 6);
+    }
+    if (o.texture == TissueTexture::kGranular) granule = field(o.granule_scale_mm, kTextureStream * 100 + 7);
   }
 
   void build_mesh() {
@@ -289,19 +553,41 @@ struct SyntheticColon::Impl {
   Vec3 albedo(double s, double theta, double relief) const {
     const double y = theta / kTwoPi;
     const double mot = 0.65 * mottle.eval(s / o.mottle_scale_mm, y) + 0.35 * relief;
-    // Domain warping bends the iso-lines into vessel-like curves.
-    const double wx = vessel_warp.eval(s / (2.0 * o.vessel_scale_mm), y);
-    const double wy = vessel_warp.eval(s / (2.0 * o.vessel_scale_mm) + 37.0, y + 0.5);
-    const double big = vessel.eval(s / o.vessel_scale_mm + 0.8 * wx, y + 0.8 * wy / vessel.period());
-    const double small =
-        vessel_fine.eval(s / (0.4 * o.vessel_scale_mm) + 0.6 * wy, y + 0.6 * wx / vessel_fine.period());
-    const double w2 = o.vessel_width * o.vessel_width;
-    const double v = std::max(std::exp(-big * big / w2), 0.5 * std::exp(-small * small / w2));
-    const double base = 1.0 + o.mottle_contrast * mot;
-    const double loss = o.vessel_contrast * v;
-    // Vessels absorb green and blue far more than red.
-    return {o.albedo_rgb[0] * base * (1.0 - 0.35 * loss), o.albedo_rgb[1] * base * (1.0 - 0.9 * loss),
-            o.albedo_rgb[2] * base * (1.0 - 0.8 * loss)};
+    double base = 1.0, loss = 0.0;
+    if (o.texture == TissueTexture::kSmooth) {
+      base = 1.0 + kSmoothMottle * o.mottle_contrast * mot;
+    } else {
+      // Domain warping bends the iso-lines into vessel-like curves.
+      const double wx = vessel_warp.eval(s / (2.0 * o.vessel_scale_mm), y);
+      const double wy = vessel_warp.eval(s / (2.0 * o.vessel_scale_mm) + 37.0, y + 0.5);
+      const double big = vessel.eval(s / o.vessel_scale_mm + 0.8 * wx, y + 0.8 * wy / vessel.period());
+      const double small =
+          vessel_fine.eval(s / (0.4 * o.vessel_scale_mm) + 0.6 * wy, y + 0.6 * wx / vessel_fine.period());
+      if (o.texture == TissueTexture::kVascular) {
+        const double cap = capillary.eval(s / (kCapillaryScale * o.vessel_scale_mm) + 0.5 * wx,
+                                          y + 0.5 * wy / capillary.period());
+        const double w2 = kVascularWidth * kVascularWidth * o.vessel_width * o.vessel_width;
+        const double v = std::max({std::exp(-big * big / w2), std::exp(-small * small / w2),
+                                   kCapillaryWeight * std::exp(-cap * cap / w2)});
+        base = 1.0 + kVascularMottle * o.mottle_contrast * mot;
+        loss = std::min(1.0, kVascularContrast * o.vessel_contrast * v);
+      } else {
+        const double w2 = o.vessel_width * o.vessel_width;
+        const double v = std::max(std::exp(-big * big / w2), 0.5 * std::exp(-small * small / w2));
+        base = 1.0 + o.mottle_contrast * mot;
+        loss = o.vessel_contrast * v;
+        if (o.texture == TissueTexture::kGranular) {
+          // The square root sharpens the smooth noise into granules with steep edges.
+          const double g = granule.eval(s / o.granule_scale_mm, y);
+          base += o.granule_contrast * std::copysign(std::sqrt(std::abs(g)), g);
+          loss *= kGranularVessels;
+        }
+      }
+    }
+    const auto& a = o.vessel_absorption_rgb;
+    return {std::clamp(o.albedo_rgb[0] * base * (1.0 - a[0] * loss), 0.0, 1.0),
+            std::clamp(o.albedo_rgb[1] * base * (1.0 - a[1] * loss), 0.0, 1.0),
+            std::clamp(o.albedo_rgb[2] * base * (1.0 - a[2] * loss), 0.0, 1.0)};
   }
 
   double nearest_s(const Vec3& q) const {
@@ -343,6 +629,10 @@ SyntheticColon::SyntheticColon(const ColonSceneOptions& options, uint64_t seed)
   m.radius_curve = SmoothCurve(radius_rng, options.radius_wavelength_mm);
   Rng fold_rng(mix_seed(seed, kFoldStream));
   m.build_folds(fold_rng);
+  Rng shape_rng(mix_seed(seed, kShapeStream));
+  m.build_shape(shape_rng);
+  Rng bulge_rng(mix_seed(seed, kBulgeStream));
+  m.build_bulges(bulge_rng);
   m.build_textures();
   m.build_mesh();
 }
@@ -367,6 +657,12 @@ std::array<double, 3> SyntheticColon::surface_point(double s_mm, double theta) c
   return p.array();
 }
 
+std::array<double, 3> SyntheticColon::albedo_rgb(double s_mm, double theta) const {
+  const auto& m = *impl_;
+  const double relief = m.bump.eval(s_mm / m.o.bump_scale_mm, theta / kTwoPi);
+  return m.albedo(s_mm, theta, relief).array();
+}
+
 CameraPose SyntheticColon::camera_pose(const CameraPathOptions& path, double s) const {
   const auto& m = *impl_;
   Rng rng(mix_seed(mix_seed(m.seed, kPathStream), path.seed));
@@ -376,9 +672,14 @@ CameraPose SyntheticColon::camera_pose(const CameraPathOptions& path, double s) 
   const double roll0 = rng.uniform(-M_PI, M_PI);
 
   const auto f = m.frame_at(s);
-  const double offset = path.lateral_offset * m.o.radius_mm;
-  const Vec3 pos = Vec3(f.point) + Vec3(f.normal) * (offset * off_n(s)) + Vec3(f.binormal) * (offset * off_b(s));
-  const Vec3 aim(m.frame_at(s + path.look_ahead_mm).point);
+  double offset = path.lateral_offset * m.o.radius_mm;
+  Vec3 centre(f.point), aim(m.frame_at(s + path.look_ahead_mm).point);
+  if (m.shaped()) {
+    offset *= m.narrowest_shape(s);
+    centre = m.lumen_centre(s);
+    aim = m.lumen_centre(s + path.look_ahead_mm);
+  }
+  const Vec3 pos = centre + Vec3(f.normal) * (offset * off_n(s)) + Vec3(f.binormal) * (offset * off_b(s));
   Vec3 z = normalized(aim - pos);
   Vec3 x = normalized(Vec3(f.binormal) - z * dot(Vec3(f.binormal), z));
   Vec3 y = cross(z, x);
@@ -572,12 +873,29 @@ RenderedFrame SyntheticColon::render(const CameraPose& pose, const ColonRenderOp
     while (k < 255 && code_threshold[k] <= static_cast<double>(i) / kCodeBins) ++k;
     code_at_bin[i] = static_cast<uint8_t>(k);
   }
+  // Light guides in the camera frame, with their power (exposure * strength).
+  struct Light {
+    Vec3 position, axis;
+    double power, falloff;
+  };
+  std::vector<Light> lights;
+  double total_power = 0.0;
+  for (const auto& g : ro.lights) {
+    lights.push_back({Vec3(g.position_mm), normalized(Vec3(g.direction)), ro.exposure * g.strength,
+                      g.falloff_exponent});
+    total_power += lights.back().power;
+  }
+  // One isotropic light at the lens: l = h = the direction to the camera, the cheap path.
+  const bool co_located = lights.size() == 1 && norm2(lights[0].position) == 0.0 && lights[0].falloff == 0.0;
   // Rays that leave the rendered stretch of tube see the dim far lumen, not black.
-  const double far_fall = ro.exposure * dref2 / (ro.view_range_mm * ro.view_range_mm);
+  const double far_fall = total_power * dref2 / (ro.view_range_mm * ro.view_range_mm);
   const double background[3] = {far_fall * m.o.albedo_rgb[0], far_fall * m.o.albedo_rgb[1],
                                 far_fall * m.o.albedo_rgb[2]};
   const double half_vignetting = 0.5 * ro.vignetting_exponent;
   const bool integer_vignetting = half_vignetting == std::floor(half_vignetting) && half_vignetting <= 8.0;
+  // Linear radiance on the sensor (after vignetting), H x W x 3: blur and exposure act on all of
+  // it before the values are encoded.
+  std::vector<double> linear(static_cast<size_t>(H * W * 3));
   for (int64_t y = 0; y < H; ++y) {
     for (int64_t x = 0; x < W; ++x) {
       const size_t pix = static_cast<size_t>(y * W + x);
@@ -623,12 +941,37 @@ RenderedFrame SyntheticColon::render(const CameraPose& pose, const ColonRenderOp
           }
         }
         const double r2 = norm2(p);
-        const double ndotl = std::max(0.0, -dot(nrm, p) / std::sqrt(r2));
-        const double spec = ndotl > spec_floor ? ro.specular * std::pow(ndotl, ro.shininess) : 0.0;
         const Vec3 alb = m.albedo(s, theta, relief);
-        const double fall = ro.exposure * dref2 / r2;
         const double al[3] = {alb.x, alb.y, alb.z};
-        for (int ch = 0; ch < 3; ++ch) lin[ch] = fall * (al[ch] * ndotl + spec) + ro.ambient * al[ch];
+        if (co_located) {
+          const double ndotl = std::max(0.0, -dot(nrm, p) / std::sqrt(r2));
+          const double spec = ndotl > spec_floor ? ro.specular * std::pow(ndotl, ro.shininess) : 0.0;
+          const double fall = lights[0].power * dref2 / r2;
+          for (int ch = 0; ch < 3; ++ch) lin[ch] = fall * (al[ch] * ndotl + spec) + ro.ambient * al[ch];
+        } else {
+          const Vec3 to_camera = p * (-1.0 / std::sqrt(r2));
+          double diffuse = 0.0, specular = 0.0;  // summed over the lights, with their fall-off
+          for (const auto& light : lights) {
+            const Vec3 to_light = light.position - p;
+            const double d2 = norm2(to_light);
+            const Vec3 l = to_light * (1.0 / std::sqrt(d2));
+            const double ndotl = dot(nrm, l);
+            if (!(ndotl > 0.0)) continue;
+            double cone = 1.0;
+            if (light.falloff > 0.0) {
+              const double c = -dot(l, light.axis);
+              if (!(c > 0.0)) continue;
+              cone = std::pow(c, light.falloff);
+            }
+            const double fall = light.power * cone * dref2 / d2;
+            diffuse += fall * ndotl;
+            if (ro.specular > 0.0) {
+              const double ndoth = dot(nrm, normalized(l + to_camera));
+              if (ndoth > spec_floor) specular += fall * ro.specular * std::pow(ndoth, ro.shininess);
+            }
+          }
+          for (int ch = 0; ch < 3; ++ch) lin[ch] = al[ch] * diffuse + specular + ro.ambient * al[ch];
+        }
         if (z <= ro.max_depth_mm) out.depth_mm[pix] = static_cast<float>(z);
       }
       double vig = 1.0;
@@ -640,21 +983,25 @@ RenderedFrame SyntheticColon::render(const CameraPose& pose, const ColonRenderOp
           vig = std::pow(q, -half_vignetting);
         }
       }
-      for (int ch = 0; ch < 3; ++ch) {
-        const double v = lin[ch] * vig;
-        int code;
-        if (ro.sensor_noise > 0.0) {
-          Rng noise(mix_seed(noise_seed, pix * 3 + ch));
-          const double g = std::pow(std::clamp(v, 0.0, 1.0), inv_gamma) + ro.sensor_noise * noise.normal();
-          code = static_cast<int>(std::clamp(g, 0.0, 1.0) * 255.0 + 0.5);
-        } else {
-          const double c = std::clamp(v, 0.0, 1.0);
-          code = code_at_bin[static_cast<size_t>(c * kCodeBins)];
-          while (c >= code_threshold[code]) ++code;
-        }
-        out.rgb[pix * 3 + ch] = static_cast<uint8_t>(code);
-      }
+      for (int ch = 0; ch < 3; ++ch) linear[pix * 3 + ch] = lin[ch] * vig;
     }
+  }
+  if (ro.blur_sigma_px > 0.0) gaussian_blur(linear, H, W, ro.blur_sigma_px);
+  const double gain =
+      ro.auto_exposure.mode == AutoExposureMode::kNone ? 1.0 : auto_exposure_gain(linear, ro.auto_exposure);
+  for (size_t i = 0; i < linear.size(); ++i) {
+    const double v = linear[i] * gain;
+    int code;
+    if (ro.sensor_noise > 0.0) {
+      Rng noise(mix_seed(noise_seed, i));
+      const double g = std::pow(std::clamp(v, 0.0, 1.0), inv_gamma) + ro.sensor_noise * noise.normal();
+      code = static_cast<int>(std::clamp(g, 0.0, 1.0) * 255.0 + 0.5);
+    } else {
+      const double c = std::clamp(v, 0.0, 1.0);
+      code = code_at_bin[static_cast<size_t>(c * kCodeBins)];
+      while (c >= code_threshold[code]) ++code;
+    }
+    out.rgb[i] = static_cast<uint8_t>(code);
   }
   return out;
 }
