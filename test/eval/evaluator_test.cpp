@@ -149,7 +149,8 @@ TEST(Evaluator, BaselineAndModelMetricsEqualADirectComputation) {
     const auto sparse = data::sample_uniform(frame.gt_depth_mm.unsqueeze(0), 200, rng);  // [1,H,W]
     frame.input.sparse_depth_mm = sparse[0];
     const auto completion = pipeline.complete(frame.input);
-    const auto mask = (frame.gt_depth_mm > kValidDepthThresholdMm) & completion.valid;
+    // Judged where the GT is valid and the network sees the frame; invalid output counts as 0 mm.
+    const auto mask = (frame.gt_depth_mm > kValidDepthThresholdMm) & completion.supported;
     const auto gt_eval = torch::where(mask, frame.gt_depth_mm, torch::zeros_like(frame.gt_depth_mm));
     const auto nearest = compute_depth_metrics(data::nearest_fill(sparse)[0], gt_eval);
     const auto model = compute_depth_metrics(completion.depth_mm, gt_eval);
@@ -163,8 +164,8 @@ TEST(Evaluator, BaselineAndModelMetricsEqualADirectComputation) {
     expect_metrics_eq(nearest_record.metrics, nearest, "nearest, frame " + std::to_string(i));
     expect_metrics_eq(model_record.metrics, model, "model, frame " + std::to_string(i));
     EXPECT_EQ(model_record.sparse_count, 200);
-    EXPECT_DOUBLE_EQ(model_record.coverage, mask.sum().item<double>() /
-                                                (frame.gt_depth_mm > kValidDepthThresholdMm).sum().item<double>());
+    EXPECT_DOUBLE_EQ(model_record.coverage,
+                     (mask & completion.valid).sum().item<double>() / mask.sum().item<double>());
     EXPECT_EQ(nearest_record.coverage, model_record.coverage);  // judged on the same pixels
     nearest_mean.add(nearest);
   }
@@ -373,11 +374,12 @@ TEST(Sweep, WritesOneBlockPerCountAndMorePointsHelpTheNearestBaseline) {
   EXPECT_EQ(result.sweep[0].summary.points, 50);
   EXPECT_EQ(result.sweep[0].summary.sparse_count, 50.0);
   const double rmse_50 = result.sweep[0].summary.baselines[0].metrics.rmse;
-  // Each count is judged where the network's output is valid, and a random network's valid share
-  // changes with the count, so 50 vs 500 need not be ordered here; with 5000 of the 5120 pixels
-  // measured, nearest fill is nearly exact wherever it is judged.
+  // Every count is judged on the same pixels (the valid GT the network sees), so more samples make
+  // nearest fill better; with 5000 of the 5120 pixels measured it is nearly exact.
+  const double rmse_500 = result.sweep[1].summary.baselines[0].metrics.rmse;
   const double rmse_5000 = result.sweep[2].summary.baselines[0].metrics.rmse;
-  EXPECT_LT(rmse_5000, 0.5 * rmse_50);
+  EXPECT_LT(rmse_500, rmse_50);
+  EXPECT_LT(rmse_5000, 0.5 * rmse_500);
 
   const auto j = Json::parse(read_text(dir.file("summary.json")));
   ASSERT_TRUE(j.contains("sweep"));

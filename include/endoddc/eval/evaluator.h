@@ -135,7 +135,7 @@ struct FrameRecord {
   std::string id;
   std::string method;  ///< "model" or a baseline name
   DepthMetrics metrics;
-  double coverage = 0.0;    ///< evaluated pixels / valid GT pixels (the network's valid share)
+  double coverage = 0.0;    ///< share of the evaluated pixels where the completion is valid
   double latency_ms = 0.0;  ///< the pipeline's total, or the baseline's wall time
   int64_t sparse_count = 0; ///< valid sparse samples the pipeline used
 };
@@ -200,9 +200,11 @@ class Evaluator {
   Evaluator(pipeline::CompletionPipeline& pipeline, EvaluatorOptions options);
 
   /// Evaluates every frame of `source` and writes the files of out_dir. A frame the pipeline
-  /// rejects (pipeline::InputError), or whose GT has no valid pixel where the output is valid, is
-  /// skipped with its reason. Throws EvalError when no frame was evaluated (naming the source and
-  /// the first skip reason); exceptions of the source and of the files propagate.
+  /// rejects (pipeline::InputError), or whose GT has no valid pixel the network sees, is skipped
+  /// with its reason. Every method is judged on the same pixels: valid GT the network sees; where
+  /// the completion is invalid (outside its depth range) it counts as 0 mm, i.e. as an error.
+  /// Throws EvalError when no frame was evaluated (naming the source and the first skip reason);
+  /// exceptions of the source and of the files propagate.
   EvalSummary run(FrameSource& source);
 
   const EvaluatorOptions& options() const { return options_; }

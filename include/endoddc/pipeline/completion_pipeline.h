@@ -49,7 +49,8 @@ struct SparseResidual {
 
 struct CompletionResult {
   torch::Tensor depth_mm;  ///< [H,W] float32 CPU, mm; 0 where invalid
-  torch::Tensor valid;     ///< [H,W] bool CPU
+  torch::Tensor valid;     ///< [H,W] bool CPU: supported and within [min_depth_mm, max_depth_mm]
+  torch::Tensor supported; ///< [H,W] bool CPU: pixels the network sees (all but a crop's cut-off)
   data::Intrinsics K;      ///< = the input's intrinsics (the output lies on the input grid)
   int64_t sparse_count = 0;  ///< valid sparse samples given (after projection of points)
   SparseResidual residual;

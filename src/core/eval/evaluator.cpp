@@ -393,16 +393,20 @@ EvalSummary Evaluator::run(FrameSource& source) {
       continue;
     }
     const auto& c = out.completion;
-    out.eval_mask = gt_valid & c.valid.to(torch::kCPU, torch::kBool);
+    // Every method is judged on the valid GT the network sees (a crop's cut-off is nobody's
+    // error); where the completion is invalid (out of its depth range) its depth is 0 and counts
+    // as wrong, so a model cannot improve its figures by refusing pixels.
+    out.eval_mask = gt_valid & c.supported.to(torch::kCPU, torch::kBool);
     const auto eval_count = out.eval_mask.sum().item<int64_t>();
     if (eval_count == 0) {
-      skip("the completion is valid on none of the " + std::to_string(gt_count) + " valid ground-truth pixels");
+      skip("the network sees none of the " + std::to_string(gt_count) + " valid ground-truth pixels");
       continue;
     }
     // Zeroing the GT outside the common mask makes compute_depth_metrics judge every method on
     // exactly these pixels.
     const auto gt_eval = torch::where(out.eval_mask, gt, torch::zeros_like(gt));
-    const double coverage = static_cast<double>(eval_count) / static_cast<double>(gt_count);
+    const double coverage = (out.eval_mask & c.valid.to(torch::kCPU, torch::kBool)).sum().item<double>() /
+                            static_cast<double>(eval_count);
     out.sparse_hw = sparse_image(input, gt.size(0), gt.size(1));
 
     FrameRecord model_record{index, frame->id, kModelMethod,

@@ -213,6 +213,7 @@ CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
   const auto valid = restored.valid & in_range;  // [1,H,W]
   result.depth_mm = torch::where(valid, restored.depth_mm, torch::zeros_like(restored.depth_mm))[0].contiguous();
   result.valid = valid[0].contiguous();
+  result.supported = restored.valid[0].contiguous();
 
   const auto checked = sparse_valid & valid;
   result.residual.count = checked.sum().item<int64_t>();
