@@ -6,7 +6,7 @@ ENDODDC_APT_PACKAGES=(
   libtorch-dev libopencv-dev libyaml-cpp-dev nlohmann-json3-dev libhdf5-dev libgtest-dev libcli11-dev
   ros-base-dev catkin libnodelet-dev libcv-bridge-dev libimage-transport-dev libmessage-filters-dev
   libtf2-ros-dev libtf2-sensor-msgs-dev libpcl-conversions-dev libpcl-dev libdiagnostic-updater-dev
-  libdynamic-reconfigure-config-init-mutex-dev librosbag-dev python3-rostest
+  libdynamic-reconfigure-config-init-mutex-dev librosbag-dev python3-rostest libgloo-dev
 )
 
 endoddc_install_deps() {

@@ -1,0 +1,329 @@
+#include "endoddc/train/distributed.h"
+
+#include <cstdlib>
+#include <numeric>
+#include <unordered_map>
+
+#include "endoddc/diffusion/seeded_noise.h"
+#include "endoddc/io/state_dict.h"
+
+// libtorch defines USE_C10D_GLOO when it is built with Gloo (Debian's is, through the torch_cpu
+// target's compile definitions); ProcessGroupGloo.hpp then still needs gloo's own headers.
+#if defined(USE_C10D_GLOO) && __has_include(<torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>) && \
+    __has_include(<gloo/context.h>)
+#define ENDODDC_HAS_GLOO 1
+#include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
+#include <torch/csrc/distributed/c10d/TCPStore.hpp>
+#else
+#define ENDODDC_HAS_GLOO 0
+#endif
+
+namespace endoddc::train {
+
+namespace {
+
+constexpr const char* kVariableNames[] = {"RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT"};
+
+int parse_int(const std::map<std::string, std::string>& variables, const char* name) {
+  const std::string& text = variables.at(name);
+  size_t used = 0;
+  long long value = 0;
+  try {
+    value = std::stoll(text, &used);
+  } catch (const std::logic_error&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || value < INT32_MIN || value > INT32_MAX)
+    throw io::ConfigError(std::string("environment variable ") + name + "='" + text + "' is not an integer");
+  return static_cast<int>(value);
+}
+
+std::string rank_label(int rank, int world_size) {
+  return "rank " + std::to_string(rank) + " of " + std::to_string(world_size);
+}
+
+// Consecutive tensors of one dtype, up to `bucket_bytes` each (a larger tensor is a bucket alone).
+std::vector<std::vector<size_t>> plan_buckets(const std::vector<torch::Tensor>& tensors,
+                                              const std::vector<size_t>& indices, int64_t bucket_bytes) {
+  std::vector<std::vector<size_t>> buckets;
+  int64_t bytes = 0;
+  for (const size_t i : indices) {
+    const auto& t = tensors[i];
+    const int64_t size = t.numel() * static_cast<int64_t>(t.element_size());
+    const bool fits = !buckets.empty() && tensors[buckets.back().front()].scalar_type() == t.scalar_type() &&
+                      tensors[buckets.back().front()].device() == t.device() && bytes + size <= bucket_bytes;
+    if (!fits) {
+      buckets.emplace_back();
+      bytes = 0;
+    }
+    buckets.back().push_back(i);
+    bytes += size;
+  }
+  return buckets;
+}
+
+// One contiguous CPU buffer of a bucket: Gloo reduces host memory, so tensors on an accelerator
+// travel through the host (one copy per bucket each way).
+torch::Tensor flatten_bucket(const std::vector<torch::Tensor>& tensors, const std::vector<size_t>& bucket) {
+  std::vector<torch::Tensor> flat;
+  flat.reserve(bucket.size());
+  for (const size_t i : bucket) flat.push_back(tensors[i].reshape({-1}));
+  return torch::cat(flat).to(torch::kCPU).contiguous();
+}
+
+void unflatten_bucket(const torch::Tensor& buffer, std::vector<torch::Tensor>& tensors,
+                      const std::vector<size_t>& bucket) {
+  int64_t offset = 0;
+  for (const size_t i : bucket) {
+    const int64_t n = tensors[i].numel();
+    tensors[i].copy_(buffer.narrow(0, offset, n).view(tensors[i].sizes()));
+    offset += n;
+  }
+}
+
+// Gloo on the CPU: collectives see dense contiguous CPU tensors.
+void check_tensors(const std::vector<torch::Tensor>& tensors, const char* who) {
+  for (const auto& t : tensors) {
+    TORCH_CHECK(t.defined(), who, ": undefined tensor");
+    TORCH_CHECK(t.device().is_cpu(), who, ": Gloo collectives here take CPU tensors, got one on ", t.device());
+    TORCH_CHECK(t.is_contiguous() && t.layout() == torch::kStrided, who, ": tensors must be dense and contiguous");
+  }
+}
+
+// Fisher-Yates with SplitMix64 draws: the same order for a seed on every platform and libtorch.
+uint64_t bounded(uint64_t stream_seed, uint64_t& counter, uint64_t bound) {
+  // Rejection sampling keeps the draw uniform in [0, bound).
+  const uint64_t limit = UINT64_MAX - UINT64_MAX % bound;
+  while (true) {
+    const uint64_t x = diffusion::derive_seed(stream_seed, counter++);
+    if (x < limit) return x % bound;
+  }
+}
+
+}  // namespace
+
+bool gloo_available() { return ENDODDC_HAS_GLOO != 0; }
+
+DistributedContext DistributedContext::from_environment() {
+  std::map<std::string, std::string> variables;
+  for (const char* name : kVariableNames)
+    if (const char* value = std::getenv(name)) variables[name] = value;
+  return from_variables(variables);
+}
+
+DistributedContext DistributedContext::from_variables(const std::map<std::string, std::string>& variables) {
+  std::vector<std::string> present, missing;
+  for (const char* name : kVariableNames) (variables.count(name) ? present : missing).push_back(name);
+  DistributedContext context;
+  if (present.empty()) return context;
+  if (!missing.empty()) {
+    std::string text;
+    for (const auto& name : missing) text += (text.empty() ? "" : ", ") + name;
+    std::string set_text;
+    for (const auto& name : present) set_text += (set_text.empty() ? "" : ", ") + name;
+    throw io::ConfigError("distributed launch: " + set_text + " set but " + text +
+                          " missing (torchrun sets RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR and MASTER_PORT; set "
+                          "all of them or none)");
+  }
+  context.world_size = parse_int(variables, "WORLD_SIZE");
+  context.rank = parse_int(variables, "RANK");
+  context.local_rank = parse_int(variables, "LOCAL_RANK");
+  context.master_port = parse_int(variables, "MASTER_PORT");
+  context.master_addr = variables.at("MASTER_ADDR");
+  if (context.world_size < 1)
+    throw io::ConfigError("environment variable WORLD_SIZE=" + std::to_string(context.world_size) + " must be >= 1");
+  if (context.rank < 0 || context.rank >= context.world_size)
+    throw io::ConfigError("environment variable RANK=" + std::to_string(context.rank) + " must be in [0, WORLD_SIZE=" +
+                          std::to_string(context.world_size) + ")");
+  if (context.local_rank < 0 || context.local_rank >= context.world_size)
+    throw io::ConfigError("environment variable LOCAL_RANK=" + std::to_string(context.local_rank) +
+                          " must be in [0, WORLD_SIZE=" + std::to_string(context.world_size) + ")");
+  if (context.master_port < 1 || context.master_port > 65535)
+    throw io::ConfigError("environment variable MASTER_PORT=" + std::to_string(context.master_port) +
+                          " must be in 1..65535");
+  if (context.master_addr.empty()) throw io::ConfigError("environment variable MASTER_ADDR is empty");
+  return context;
+}
+
+#if ENDODDC_HAS_GLOO
+
+struct Communicator::Group {
+  c10::intrusive_ptr<c10d::TCPStore> store;
+  c10::intrusive_ptr<c10d::ProcessGroupGloo> group;
+};
+
+namespace {
+
+bool is_loopback(const std::string& address) {
+  return address == "localhost" || address.rfind("127.", 0) == 0 || address == "::1";
+}
+
+// Runs one collective to completion, turning c10d's and gloo's errors into DistributedError.
+template <typename Start>
+void run_collective(const char* what, int rank, int world_size, Start start) {
+  try {
+    auto work = start();
+    work->wait();
+  } catch (const std::exception& e) {
+    throw DistributedError(rank_label(rank, world_size) + ": " + what + " failed: " + e.what());
+  }
+}
+
+}  // namespace
+
+Communicator::Communicator(const DistributedContext& context, std::chrono::milliseconds timeout)
+    : rank_(context.rank), world_size_(context.world_size) {
+  if (!context.enabled()) return;
+  const std::string where = context.master_addr + ":" + std::to_string(context.master_port);
+  try {
+    c10d::TCPStoreOptions store_options;
+    store_options.port = static_cast<std::uint16_t>(context.master_port);
+    store_options.isServer = context.rank == 0;
+    store_options.numWorkers = static_cast<std::size_t>(context.world_size);
+    store_options.waitWorkers = true;
+    store_options.timeout = timeout;
+    auto group = std::make_unique<Group>();
+    group->store = c10::make_intrusive<c10d::TCPStore>(context.master_addr, store_options);
+
+    auto options = c10d::ProcessGroupGloo::Options::create(timeout);
+    // Every rank binds its Gloo transport to an address its peers reach: the loopback for a
+    // single-machine launch, GLOO_SOCKET_IFNAME when set (as torch), else the host's own address.
+    if (const char* interface = std::getenv("GLOO_SOCKET_IFNAME"); interface && *interface) {
+      options->devices.push_back(c10d::ProcessGroupGloo::createDeviceForInterface(interface));
+    } else if (is_loopback(context.master_addr)) {
+      options->devices.push_back(c10d::ProcessGroupGloo::createDeviceForHostname("127.0.0.1"));
+    } else {
+      options->devices.push_back(c10d::ProcessGroupGloo::createDefaultDevice());
+    }
+    options->threads = 2;
+    group->group = c10::make_intrusive<c10d::ProcessGroupGloo>(group->store, context.rank, context.world_size, options);
+    group_ = std::move(group);
+  } catch (const DistributedError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw DistributedError(rank_label(context.rank, context.world_size) + ": cannot join the Gloo process group at " +
+                           where + ": " + e.what());
+  }
+}
+
+void Communicator::all_reduce_sum(std::vector<torch::Tensor>& tensors) {
+  if (!group_ || tensors.empty()) return;
+  check_tensors(tensors, "all_reduce_sum");
+  // One collective per tensor: Gloo's allreduce takes a list of *replicas* of one tensor.
+  for (auto& tensor : tensors) {
+    std::vector<at::Tensor> one{tensor};
+    run_collective("all_reduce", rank_, world_size_, [&] { return group_->group->allreduce(one); });
+  }
+}
+
+void Communicator::broadcast(std::vector<torch::Tensor>& tensors, int root) {
+  if (!group_ || tensors.empty()) return;
+  TORCH_CHECK(root >= 0 && root < world_size_, "broadcast: root ", root, " outside [0, ", world_size_, ")");
+  check_tensors(tensors, "broadcast");
+  for (auto& tensor : tensors) {
+    std::vector<at::Tensor> one{tensor};
+    c10d::BroadcastOptions options;
+    options.rootRank = root;
+    run_collective("broadcast", rank_, world_size_, [&] { return group_->group->broadcast(one, options); });
+  }
+}
+
+void Communicator::barrier() {
+  if (!group_) return;
+  run_collective("barrier", rank_, world_size_, [&] { return group_->group->barrier(); });
+}
+
+#else  // !ENDODDC_HAS_GLOO
+
+struct Communicator::Group {};
+
+Communicator::Communicator(const DistributedContext& context, std::chrono::milliseconds)
+    : rank_(context.rank), world_size_(context.world_size) {
+  if (!context.enabled()) return;
+  throw DistributedError(rank_label(context.rank, context.world_size) +
+                         ": this build has no Gloo process groups (needs a libtorch with USE_C10D_GLOO and gloo's "
+                         "headers, Debian: libgloo-dev); run one process or rebuild");
+}
+
+void Communicator::all_reduce_sum(std::vector<torch::Tensor>&) {}
+void Communicator::broadcast(std::vector<torch::Tensor>&, int) {}
+void Communicator::barrier() {}
+
+#endif  // ENDODDC_HAS_GLOO
+
+Communicator::Communicator() = default;
+Communicator::~Communicator() = default;
+
+GradientAllReducer::GradientAllReducer(Communicator& communicator, std::vector<torch::Tensor> parameters,
+                                       int64_t bucket_bytes)
+    : communicator_(communicator), parameters_(std::move(parameters)), bucket_bytes_(bucket_bytes) {
+  TORCH_CHECK(bucket_bytes_ > 0, "GradientAllReducer: bucket_bytes must be > 0");
+  for (const auto& p : parameters_) TORCH_CHECK(p.defined(), "GradientAllReducer: undefined parameter");
+}
+
+void GradientAllReducer::all_reduce() {
+  if (communicator_.world_size() <= 1) return;
+  const size_t n = parameters_.size();
+
+  // Which parameters have a gradient on some rank (one small collective), so every rank builds
+  // the same buckets even where backward left some gradients undefined.
+  auto has_grad = torch::zeros({static_cast<int64_t>(n)}, torch::kInt32);
+  auto* flags = has_grad.data_ptr<int32_t>();
+  for (size_t i = 0; i < n; ++i) flags[i] = parameters_[i].grad().defined() ? 1 : 0;
+  std::vector<torch::Tensor> flag_list{has_grad};
+  communicator_.all_reduce_sum(flag_list);
+
+  torch::NoGradGuard no_grad;
+  std::vector<size_t> reduced;
+  std::vector<torch::Tensor> grads(n);
+  for (size_t i = 0; i < n; ++i) {
+    if (flags[i] == 0) continue;
+    auto& p = parameters_[i];
+    if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+    grads[i] = p.grad();
+    reduced.push_back(i);
+  }
+  buckets_ = plan_buckets(grads, reduced, bucket_bytes_);
+  const double world = static_cast<double>(communicator_.world_size());
+  for (const auto& bucket : buckets_) {
+    std::vector<torch::Tensor> buffer{flatten_bucket(grads, bucket)};
+    communicator_.all_reduce_sum(buffer);
+    buffer[0].div_(world);
+    unflatten_bucket(buffer[0], grads, bucket);
+  }
+}
+
+void broadcast_parameters(Communicator& communicator, torch::nn::Module& module, int root, int64_t bucket_bytes) {
+  if (communicator.world_size() <= 1) return;
+  TORCH_CHECK(bucket_bytes > 0, "broadcast_parameters: bucket_bytes must be > 0");
+  torch::NoGradGuard no_grad;
+  std::vector<torch::Tensor> tensors;
+  for (const auto& [name, tensor] : io::ordered_state_dict(module)) tensors.push_back(tensor);
+  std::vector<size_t> indices(tensors.size());
+  std::iota(indices.begin(), indices.end(), size_t{0});
+  for (const auto& bucket : plan_buckets(tensors, indices, bucket_bytes)) {
+    std::vector<torch::Tensor> buffer{flatten_bucket(tensors, bucket)};
+    communicator.broadcast(buffer, root);
+    unflatten_bucket(buffer[0], tensors, bucket);
+  }
+}
+
+std::vector<int64_t> epoch_sample_order(int64_t num_samples, uint64_t seed, int64_t epoch, int rank, int world_size) {
+  if (num_samples < 1) throw std::invalid_argument("epoch_sample_order: num_samples must be >= 1");
+  if (world_size < 1) throw std::invalid_argument("epoch_sample_order: world_size must be >= 1");
+  if (rank < 0 || rank >= world_size) throw std::invalid_argument("epoch_sample_order: rank outside [0, world_size)");
+  std::vector<int64_t> order(static_cast<size_t>(num_samples));
+  std::iota(order.begin(), order.end(), int64_t{0});
+  const uint64_t stream = diffusion::derive_seed(seed, static_cast<uint64_t>(epoch));
+  uint64_t counter = 0;
+  for (size_t i = order.size() - 1; i > 0; --i) std::swap(order[i], order[bounded(stream, counter, i + 1)]);
+
+  // DistributedSampler: pad by wrapping to a multiple of world_size, then take every world_size-th.
+  const int64_t per_rank = (num_samples + world_size - 1) / world_size;
+  std::vector<int64_t> mine;
+  mine.reserve(static_cast<size_t>(per_rank));
+  for (int64_t k = 0; k < per_rank; ++k) mine.push_back(order[static_cast<size_t>((k * world_size + rank) % num_samples)]);
+  return mine;
+}
+
+}  // namespace endoddc::train

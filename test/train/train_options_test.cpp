@@ -1,0 +1,198 @@
+// TrainOptions: one schema for the YAML config and the checkpoint JSON; unknown keys and bad values
+// are errors that name the key.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "endoddc/train/train_options.h"
+#include "support/shared_paths.h"
+
+namespace endoddc::train {
+namespace {
+
+// Every key with a value other than its default, so a key the reader or writer skipped shows.
+constexpr const char* kEveryKey = R"(
+data:
+  format: h5
+  dir: /data/c3vd_h5
+  split: split.json
+  points: 250
+  frames: 17
+  val_frames: 3
+  seed: 7
+  workers: 2
+model: tiny
+init_weights: /weights/imagenet.safetensors
+init_prefix: backbone.
+optimizer:
+  lr: 0.001
+  weight_decay: 0.02
+  betas: [0.8, 0.99]
+  eps: 1.0e-7
+schedule:
+  warmup_epochs: 2
+  milestones: [3, 5]
+  gamma: 0.25
+epochs: 6
+batch_size: 2
+max_steps: 40
+loss:
+  l1: 2
+  l2: 3
+  grad: 4
+  noise: 5
+  max_depth_mm: 250
+  gamma: 0.8
+checkpoint_every_steps: 10
+keep_checkpoints: 4
+max_consecutive_nonfinite: 9
+seed: 11
+device: cuda:1
+threads: 1
+out_dir: runs/test
+)";
+
+void expect_every_key(const TrainOptions& o) {
+  EXPECT_EQ(o.data.format, DataFormat::kH5);
+  EXPECT_EQ(o.data.dir, "/data/c3vd_h5");
+  EXPECT_EQ(o.data.split, "split.json");
+  EXPECT_EQ(o.data.points, 250);
+  EXPECT_EQ(o.data.frames, 17);
+  EXPECT_EQ(o.data.val_frames, 3);
+  EXPECT_EQ(o.data.seed, 7u);
+  EXPECT_EQ(o.data.workers, 2);
+  EXPECT_EQ(o.model, "tiny");
+  EXPECT_EQ(o.init_weights, "/weights/imagenet.safetensors");
+  EXPECT_EQ(o.init_prefix, "backbone.");
+  EXPECT_EQ(o.optimizer.lr, 0.001);
+  EXPECT_EQ(o.optimizer.weight_decay, 0.02);
+  EXPECT_EQ(o.optimizer.betas[0], 0.8);
+  EXPECT_EQ(o.optimizer.betas[1], 0.99);
+  EXPECT_EQ(o.optimizer.eps, 1e-7);
+  EXPECT_EQ(o.schedule.warmup_epochs, 2);
+  EXPECT_EQ(o.schedule.milestones, (std::vector<int64_t>{3, 5}));
+  EXPECT_EQ(o.schedule.gamma, 0.25);
+  EXPECT_EQ(o.epochs, 6);
+  EXPECT_EQ(o.batch_size, 2);
+  EXPECT_EQ(o.max_steps, 40);
+  EXPECT_EQ(o.loss.weights.l1, 2.0);
+  EXPECT_EQ(o.loss.weights.l2, 3.0);
+  EXPECT_EQ(o.loss.weights.grad, 4.0);
+  EXPECT_EQ(o.loss.weights.noise, 5.0);
+  EXPECT_EQ(o.loss.max_depth_mm, 250.0);
+  EXPECT_EQ(o.loss.gamma, 0.8);
+  EXPECT_EQ(o.checkpoint_every_steps, 10);
+  EXPECT_EQ(o.keep_checkpoints, 4);
+  EXPECT_EQ(o.max_consecutive_nonfinite, 9);
+  EXPECT_EQ(o.seed, 11u);
+  EXPECT_EQ(o.device, "cuda:1");
+  EXPECT_EQ(o.threads, 1);
+  EXPECT_EQ(o.out_dir, "runs/test");
+}
+
+std::string error_of(const std::string& document) {
+  try {
+    train_options_from_string(document, "test.yaml");
+  } catch (const io::ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(TrainOptions, DefaultsAreTheReferenceTrainingScript) {
+  const TrainOptions o;
+  EXPECT_EQ(o.optimizer.lr, 5e-4);
+  EXPECT_EQ(o.optimizer.weight_decay, 0.01);
+  EXPECT_EQ(o.optimizer.betas[0], 0.9);
+  EXPECT_EQ(o.optimizer.betas[1], 0.999);
+  EXPECT_EQ(o.optimizer.eps, 1e-8);
+  EXPECT_EQ(o.schedule.warmup_epochs, 1);
+  EXPECT_EQ(o.schedule.milestones, (std::vector<int64_t>{18, 24, 28, 32, 36}));
+  EXPECT_EQ(o.schedule.gamma, 0.5);
+  EXPECT_EQ(o.epochs, 36);
+  EXPECT_EQ(o.loss.weights.l1, 1.0);
+  EXPECT_EQ(o.loss.weights.l2, 1.0);
+  EXPECT_EQ(o.loss.weights.grad, 10.0);
+  EXPECT_EQ(o.loss.weights.noise, 10.0);
+  EXPECT_EQ(o.loss.max_depth_mm, 100.0);
+  EXPECT_EQ(o.loss.gamma, 0.9);
+  EXPECT_EQ(o.data.points, 500);
+  EXPECT_NO_THROW(o.validate());
+  // An empty document is the defaults.
+  EXPECT_EQ(train_options_to_json(train_options_from_string("", "empty")), train_options_to_json(o));
+}
+
+TEST(TrainOptions, EveryKeyRoundTripsYamlStructJsonStruct) {
+  const TrainOptions from_yaml = train_options_from_string(kEveryKey, "every_key.yaml");
+  expect_every_key(from_yaml);
+  const std::string json = train_options_to_json(from_yaml);
+  const TrainOptions from_json = train_options_from_string(json, "every_key.json");
+  expect_every_key(from_json);
+  EXPECT_EQ(train_options_to_json(from_json), json);
+}
+
+TEST(TrainOptions, UnknownKeysAreErrorsNamingTheKey) {
+  EXPECT_NE(error_of("epochz: 3").find("'epochz' is not a known option"), std::string::npos) << error_of("epochz: 3");
+  const auto nested = error_of("optimizer:\n  learning_rate: 0.1\n");
+  EXPECT_NE(nested.find("test.yaml"), std::string::npos) << nested;
+  EXPECT_NE(nested.find("'optimizer.learning_rate' is not a known option"), std::string::npos) << nested;
+  EXPECT_NE(error_of("loss: {l3: 1}").find("'loss.l3'"), std::string::npos);
+}
+
+TEST(TrainOptions, WrongTypesAndBadEnumsNameTheKey) {
+  EXPECT_NE(error_of("epochs: many").find("'epochs' has the wrong type"), std::string::npos);
+  EXPECT_NE(error_of("data: {format: png}").find("'data.format' has an invalid value"), std::string::npos);
+  EXPECT_NE(error_of("optimizer: {betas: [0.9]}").find("'optimizer.betas' must have 2 entries"), std::string::npos);
+}
+
+TEST(TrainOptions, InvalidValuesNameTheKey) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"optimizer: {lr: -1}", "'optimizer.lr'"},
+      {"optimizer: {lr: .nan}", "'optimizer.lr'"},
+      {"optimizer: {weight_decay: -0.1}", "'optimizer.weight_decay'"},
+      {"optimizer: {betas: [0.9, 1.0]}", "'optimizer.betas'"},
+      {"optimizer: {eps: -1}", "'optimizer.eps'"},
+      {"schedule: {milestones: [5, 3]}", "'schedule.milestones'"},
+      {"schedule: {milestones: [0]}", "'schedule.milestones'"},
+      {"schedule: {gamma: 0}", "'schedule.gamma'"},
+      {"schedule: {warmup_epochs: -1}", "'schedule.warmup_epochs'"},
+      {"epochs: 0", "'epochs'"},
+      {"batch_size: 0", "'batch_size'"},
+      {"max_steps: -1", "'max_steps'"},
+      {"loss: {grad: -1}", "'loss.grad'"},
+      {"loss: {max_depth_mm: 0}", "'loss.max_depth_mm'"},
+      {"loss: {gamma: 1.5}", "'loss.gamma'"},
+      {"data: {points: 0}", "'data.points'"},
+      {"data: {frames: 0}", "'data.frames'"},
+      {"data: {workers: -1}", "'data.workers'"},
+      {"data: {format: c3vd}", "'data.dir'"},
+      {"data: {format: h5, dir: /d}", "'data.split'"},
+      {"model: ''", "'model'"},
+      {"init_prefix: backbone.", "'init_prefix'"},
+      {"checkpoint_every_steps: -1", "'checkpoint_every_steps'"},
+      {"keep_checkpoints: 0", "'keep_checkpoints'"},
+      {"max_consecutive_nonfinite: 0", "'max_consecutive_nonfinite'"},
+      {"device: gpu", "'device'"},
+      {"device: 'cuda:'", "'device'"},
+      {"threads: 0", "'threads'"},
+      {"out_dir: ''", "'out_dir'"},
+  };
+  for (const auto& [document, key] : cases) {
+    const auto message = error_of(document);
+    EXPECT_NE(message.find("test.yaml: train option "), std::string::npos) << document << " -> " << message;
+    EXPECT_NE(message.find(key), std::string::npos) << document << " -> " << message;
+  }
+}
+
+TEST(TrainOptions, ShippedExampleConfigParses) {
+  const auto options = load_train_options(test::source_dir() + "/config/train/synthetic.yaml");
+  EXPECT_EQ(options.data.format, DataFormat::kSynthetic);
+  EXPECT_NO_THROW(options.validate());
+}
+
+TEST(TrainOptions, UnreadableFileIsAConfigError) {
+  EXPECT_THROW(load_train_options("/nonexistent/train.yaml"), io::ConfigError);
+}
+
+}  // namespace
+}  // namespace endoddc::train
