@@ -25,6 +25,7 @@
 #include "endoddc/data/synthetic_writer.h"
 #include "endoddc/eval/depth_panel.h"
 #include "endoddc/io/config_error.h"
+#include "endoddc/io/options_document.h"
 #include "eval/png_size.h"
 
 namespace endoddc::eval {
@@ -481,6 +482,20 @@ TEST(SanitizeId, KeepsSafeCharactersAndTheTail) {
   EXPECT_EQ(panel_file_name(3, "/data/test/seq_000/0003_color.png"), "0003__data_test_seq_000_0003_color.png");
   EXPECT_EQ(panel_file_name(12, "test/seq_001/0002.h5"), "0012_test_seq_001_0002.png");
   EXPECT_EQ(panel_file_name(12345, "bag@1.25"), "12345_bag_1.25.png");
+}
+
+TEST(EvaluatorOptions, ReadAndWriteThroughTheOneSchema) {
+  EvaluatorOptions options;
+  io::read_options(io::parse_options_document("points: 50\nbaselines: [nearest]\npanel_frames: 0\n", "e.yaml"),
+                   "e.yaml", "evaluator option", options);
+  EXPECT_EQ(options.points, 50);
+  EXPECT_EQ(options.baselines, (std::vector<std::string>{"nearest"}));
+  EXPECT_EQ(options.panel_frames, 0);
+  EXPECT_EQ(io::write_options(options).at("points"), 50);
+  EvaluatorOptions untouched;
+  EXPECT_THROW(io::read_options(io::parse_options_document("pionts: 50\n", "e.yaml"), "e.yaml", "evaluator option",
+                                untouched),
+               io::ConfigError);
 }
 
 }  // namespace

@@ -286,5 +286,35 @@ TEST(CompletionPipeline, Bf16AutocastStaysCloseToFp32InMillimetres) {
   EXPECT_LT(difference.max().item<double>(), 3.0);
 }
 
+TEST(PipelineOptions, OneSchemaForYamlAndJson) {
+  const auto options = pipeline_options_from_string(
+      "model: tiny\ndevice: cpu\nprecision: bf16\nthreads: 2\nnetwork_height: 128\nnetwork_width: 160\n"
+      "fit: pad\nmin_depth_mm: 1.5\nmax_depth_mm: 90\n",
+      "test.yaml");
+  EXPECT_EQ(options.model, "tiny");
+  EXPECT_EQ(options.precision, "bf16");
+  EXPECT_EQ(options.network_width, 160);
+  EXPECT_EQ(options.fit, FitMode::kPad);
+  EXPECT_DOUBLE_EQ(options.max_depth_mm, 90.0);
+  // JSON written from the struct reads back to the same struct.
+  const auto again = pipeline_options_from_string(pipeline_options_to_json(options), "json");
+  EXPECT_EQ(pipeline_options_to_json(again), pipeline_options_to_json(options));
+  // Absent keys keep their defaults.
+  EXPECT_EQ(pipeline_options_from_string("{}", "empty").network_height, PipelineOptions{}.network_height);
+  auto expect_error = [](const std::string& document, const std::string& fragment) {
+    try {
+      (void)pipeline_options_from_string(document, "bad.yaml");
+      ADD_FAILURE() << "accepted " << document;
+    } catch (const io::ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    }
+  };
+  expect_error("thread: 2\n", "'thread' is not a known option");
+  expect_error("fit: stretch\n", "'fit' has an invalid value");
+  expect_error("threads: many\n", "'threads' has the wrong type");
+  expect_error("network_height: 70\n", "network_height");
+  expect_error("- a list\n", "must be a mapping");
+}
+
 }  // namespace
 }  // namespace endoddc::pipeline

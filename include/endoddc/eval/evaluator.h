@@ -122,6 +122,18 @@ struct EvaluatorOptions {
   void validate() const;
 };
 
+/// The fields of EvaluatorOptions for io/options_document.h (the progress callback is code, not
+/// configuration).
+template <typename V>
+void visit(V& v, EvaluatorOptions& o) {
+  v.field("points", o.points);
+  v.field("seed", o.seed);
+  v.field("baselines", o.baselines);
+  v.field("out_dir", o.out_dir);
+  v.field("panel_frames", o.panel_frames);
+  v.field("write_csv", o.write_csv);
+}
+
 /// The metric keys of frames.csv and summary.json, in DepthMetrics::as_array() order:
 /// rmse_mm, mae_mm, irmse_per_mm, imae_per_mm, rel, delta1 (δ < 1.25), delta2 (< 1.25²),
 /// delta3 (< 1.25³), delta1_02, delta1_05, delta1_10.

@@ -73,6 +73,26 @@ struct PipelineOptions {
   void validate() const;
 };
 
+/// The fields of PipelineOptions for io/options_document.h (the nodelet's and the tools' YAML).
+template <typename V>
+void visit(V& v, PipelineOptions& o) {
+  v.field("model", o.model);
+  v.field("weights", o.weights);
+  v.field("device", o.device);
+  v.field("precision", o.precision);
+  v.field("threads", o.threads);
+  v.field("network_height", o.network_height);
+  v.field("network_width", o.network_width);
+  v.enum_field("fit", o.fit, parse_fit_mode);
+  v.field("min_depth_mm", o.min_depth_mm);
+  v.field("max_depth_mm", o.max_depth_mm);
+}
+
+/// PipelineOptions from a YAML/JSON document (absent keys keep their defaults), validated.
+/// Throws io::ConfigError naming the source and the key.
+PipelineOptions pipeline_options_from_string(const std::string& document, const std::string& source = "<string>");
+std::string pipeline_options_to_json(const PipelineOptions& options);
+
 class CompletionPipeline {
  public:
   /// Loads the weights (or builds the model), moves it to the device. Throws io::ConfigError for a

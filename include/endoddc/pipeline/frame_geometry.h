@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <utility>
 
 #include <torch/torch.h>
@@ -23,6 +24,11 @@ enum class FitMode {
   kCrop,  ///< scale so the frame covers the network window, centre-crop the excess (no padding)
   kPad,   ///< scale so the whole frame fits, pad the rest (every input pixel has network support)
 };
+
+/// "crop" | "pad".
+const char* to_string(FitMode mode);
+/// Parses the names of to_string; throws std::invalid_argument otherwise.
+FitMode parse_fit_mode(const std::string& name);
 
 class FrameGeometry {
  public:

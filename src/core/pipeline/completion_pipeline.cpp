@@ -8,6 +8,7 @@
 #include "endoddc/common/depth_constants.h"
 #include "endoddc/data/depth_sample.h"
 #include "endoddc/io/config_error.h"
+#include "endoddc/io/options_document.h"
 #include "endoddc/model/input_rules.h"
 #include "endoddc/model/model_options_io.h"
 #include "endoddc/model/model_weights.h"
@@ -120,6 +121,19 @@ void PipelineOptions::validate() const {
   }
   parse_precision(precision);
 }
+
+PipelineOptions pipeline_options_from_string(const std::string& document, const std::string& source) {
+  PipelineOptions options;
+  io::read_options(io::parse_options_document(document, source), source, "pipeline option", options);
+  try {
+    options.validate();
+  } catch (const io::ConfigError& e) {
+    throw io::ConfigError(source + ": " + e.what());
+  }
+  return options;
+}
+
+std::string pipeline_options_to_json(const PipelineOptions& options) { return io::write_options(options).dump(); }
 
 CompletionPipeline::CompletionPipeline(const PipelineOptions& options) : options_(options) {
   options_.validate();

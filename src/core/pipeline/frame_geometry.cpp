@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,14 @@
 #include "endoddc/pipeline/input_error.h"
 
 namespace endoddc::pipeline {
+
+const char* to_string(FitMode mode) { return mode == FitMode::kCrop ? "crop" : "pad"; }
+
+FitMode parse_fit_mode(const std::string& name) {
+  if (name == "crop") return FitMode::kCrop;
+  if (name == "pad") return FitMode::kPad;
+  throw std::invalid_argument("fit '" + name + "' is not one of crop, pad");
+}
 
 namespace F = torch::nn::functional;
 
