@@ -94,6 +94,7 @@ set(ENDODDC_TOOL_synth_DEPS endoddc_core_data)
 set(ENDODDC_TOOL_convert_DEPS endoddc_core_model endoddc_core_io)
 set(ENDODDC_TOOL_bench_DEPS endoddc_core_eval)
 set(ENDODDC_TOOL_evaluate_DEPS endoddc_core_eval)
+set(ENDODDC_TOOL_train_DEPS endoddc_core_train)
 endoddc_add_tools()
 
 if(catkin_FOUND)

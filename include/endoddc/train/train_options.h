@@ -31,6 +31,14 @@ struct TrainDataOptions {
   int64_t val_frames = 50;   ///< synthetic: validation frames (other seeds); 0 = no validation
   uint64_t seed = 43;        ///< scene seeds (synthetic) and the sparse-sampling stream
   int64_t workers = 0;       ///< loader threads; 0 = load on the training thread
+  int64_t height = 256;      ///< synthetic: rendered frame size (= the model's input size)
+  int64_t width = 320;
+  /// synthetic: every scene draws its renderer settings from the training ranges
+  /// (data/scene_randomization.h) instead of the renderer's defaults.
+  bool randomize = true;
+  /// The reference's training augmentation (flip, rotation, zoom, colour jitter, crop back to
+  /// height x width; NETWORK.md §11.6).
+  bool augment = true;
 };
 
 /// AdamW over all parameters, no parameter groups (NETWORK.md §11.5).
@@ -119,6 +127,10 @@ void visit(V& v, TrainDataOptions& o) {
   v.field("val_frames", o.val_frames);
   v.field("seed", o.seed);
   v.field("workers", o.workers);
+  v.field("height", o.height);
+  v.field("width", o.width);
+  v.field("randomize", o.randomize);
+  v.field("augment", o.augment);
 }
 
 template <typename V>

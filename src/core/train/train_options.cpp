@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "endoddc/io/options_document.h"
+#include "endoddc/model/input_rules.h"
 
 namespace endoddc::train {
 
@@ -72,6 +73,12 @@ void TrainOptions::validate() const {
     require(data.val_frames >= 0, "data.val_frames", "must be >= 0", data.val_frames);
   }
   require(data.workers >= 0, "data.workers", "must be >= 0", data.workers);
+  const std::string size_rule = "must be a multiple of " + std::to_string(model::kInputMultiple) + " of at least " +
+                                std::to_string(model::kMinInputSide);
+  for (const auto& [key, side] : {std::pair<const char*, int64_t>{"data.height", data.height},
+                                  std::pair<const char*, int64_t>{"data.width", data.width}}) {
+    require(side >= model::kMinInputSide && side % model::kInputMultiple == 0, key, size_rule, side);
+  }
 
   require(!model.empty(), "model", "must name a preset or a model YAML file", "\"\"");
   require(init_prefix.empty() || !init_weights.empty(), "init_prefix", "needs init_weights", init_prefix);

@@ -1,0 +1,465 @@
+#include "endoddc/train/trainer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+#include <vector>
+
+#include "endoddc/data/data_error.h"
+#include "endoddc/data/depth_sample.h"
+#include "endoddc/data/h5_list_dataset.h"
+#include "endoddc/data/image_folder_dataset.h"
+#include "endoddc/data/random.h"
+#include "endoddc/data/synthetic_colon_dataset.h"
+#include "endoddc/data/transforms.h"
+#include "endoddc/diffusion/seeded_noise.h"
+#include "endoddc/eval/evaluator.h"
+#include "endoddc/io/safetensors.h"
+#include "endoddc/model/endoddc.h"
+#include "endoddc/model/model_options_io.h"
+#include "endoddc/model/model_weights.h"
+#include "endoddc/pipeline/completion_pipeline.h"
+#include "endoddc/pipeline/device.h"
+#include "endoddc/train/checkpoint.h"
+#include "endoddc/train/depth_losses.h"
+#include "endoddc/train/lr_schedule.h"
+
+namespace endoddc::train {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+// Streams of data::mix_seed / derive_seed, so no two uses of the run seed draw the same numbers.
+constexpr uint64_t kValidationScenes = 0x76616c;  // validation scenes and samples differ from training
+constexpr uint64_t kStepNoise = 0x6e6f6973;       // per-step diffusion seeds
+constexpr uint64_t kDataOrder = 0x6f726472;       // epoch sample orders
+
+// A dataset of DepthSample behind one interface, whatever its format.
+struct SampleSource {
+  std::function<data::DepthSample(size_t)> get;
+  std::function<void(uint64_t)> set_epoch;
+  size_t size = 0;
+};
+
+template <typename Dataset>
+SampleSource wrap(Dataset dataset) {
+  auto shared = std::make_shared<Dataset>(std::move(dataset));
+  SampleSource source;
+  source.size = *shared->size();
+  source.get = [shared](size_t i) { return shared->get(i); };
+  source.set_epoch = [shared](uint64_t epoch) { shared->set_epoch(epoch); };
+  return source;
+}
+
+// A split folder of endoddc_synth (dir/train, dir/val) or the folder itself.
+std::string split_folder(const std::string& dir, const std::string& split) {
+  const fs::path candidate = fs::path(dir) / split;
+  return fs::is_directory(candidate) ? candidate.string() : dir;
+}
+
+data::SampleProcessing processing_for(const TrainDataOptions& d, bool training) {
+  data::SampleProcessing p;
+  if (training && d.augment) {
+    data::TrainAugmentationOptions a;
+    a.short_side = std::min(d.height, d.width);
+    a.crop_height = d.height;
+    a.crop_width = d.width;
+    p.transform = std::make_shared<data::TrainAugmentation>(a);
+  } else if (d.format != DataFormat::kSynthetic) {
+    // Recorded frames come at the camera's size: the network trains and validates at height x width.
+    data::EvalPreprocessOptions e;
+    e.short_side = std::min(d.height, d.width);
+    e.crop_height = d.height;
+    e.crop_width = d.width;
+    p.transform = std::make_shared<data::EvalPreprocess>(e);
+  }
+  data::SparseSamplerOptions sparse;
+  sparse.uniform_count = d.points;
+  p.sparse = sparse;
+  p.seed = training ? d.seed : data::mix_seed(d.seed, kValidationScenes);
+  return p;
+}
+
+// The training (or validation) samples; validation may be empty (size 0).
+SampleSource make_source(const TrainDataOptions& d, bool training) {
+  auto processing = processing_for(d, training);
+  switch (d.format) {
+    case DataFormat::kSynthetic: {
+      if (!training && d.val_frames == 0) return {};
+      data::SyntheticColonDatasetOptions o;
+      o.render.height = d.height;
+      o.render.width = d.width;
+      o.frames = training ? d.frames : d.val_frames;
+      o.frames_per_sequence = std::min<int64_t>(o.frames, 25);
+      o.seed = training ? d.seed : data::mix_seed(d.seed, kValidationScenes);
+      if (d.randomize) o.randomization = data::training_randomization();
+      return wrap(data::SyntheticColonDataset(o, processing));
+    }
+    case DataFormat::kC3vd: {
+      const auto folder = split_folder(d.dir, training ? "train" : "val");
+      if (!training && folder == d.dir) return {};  // no val/ split: no validation
+      return wrap(data::ImageFolderDataset(folder, data::FolderFormat::c3vd(), processing));
+    }
+    case DataFormat::kH5: {
+      const fs::path split = fs::path(d.split).is_absolute() ? fs::path(d.split) : fs::path(d.dir) / d.split;
+      try {
+        return wrap(data::H5ListDataset(split.string(), training ? "train" : "val", d.dir, processing));
+      } catch (const data::DataError&) {
+        if (training) throw;
+        return {};  // a split file without "val": no validation
+      }
+    }
+  }
+  return {};
+}
+
+bool all_finite(const std::vector<torch::Tensor>& parameters) {
+  for (const auto& p : parameters) {
+    if (p.grad().defined() && !torch::isfinite(p.grad()).all().item<bool>()) return false;
+  }
+  return true;
+}
+
+std::string format_duration(double seconds) {
+  const auto s = static_cast<int64_t>(std::max(0.0, seconds));
+  std::ostringstream out;
+  out << s / 3600 << ":" << std::setw(2) << std::setfill('0') << (s / 60) % 60 << ":" << std::setw(2) << s % 60;
+  return out.str();
+}
+
+}  // namespace
+
+int64_t initialise_from_weights(torch::nn::Module& model, const std::string& path, const std::string& prefix) {
+  const auto file = io::read_safetensors(path);
+  std::vector<std::string> missing, mismatched;
+  int64_t loaded = 0;
+  torch::NoGradGuard no_grad;
+  for (const auto& [name, tensor] : io::ordered_state_dict(model)) {
+    if (name.rfind(prefix, 0) != 0) continue;
+    if (!file.contains(name)) {
+      missing.push_back(name);
+      continue;
+    }
+    const auto& source = file.at(name);
+    if (source.sizes() != tensor.sizes()) {
+      mismatched.push_back(name);
+      continue;
+    }
+    auto target = tensor;  // shares the module's storage
+    target.copy_(source);
+    ++loaded;
+  }
+  if (!missing.empty() || !mismatched.empty() || loaded == 0) {
+    std::ostringstream what;
+    what << path << ": cannot initialise '" << (prefix.empty() ? std::string("<all>") : prefix) << "': " << loaded
+         << " tensors loaded, " << missing.size() << " missing" << (missing.empty() ? "" : " (first " + missing[0] + ")")
+         << ", " << mismatched.size() << " mis-shaped" << (mismatched.empty() ? "" : " (first " + mismatched[0] + ")");
+    throw TrainingError(what.str());
+  }
+  return loaded;
+}
+
+struct Trainer::Impl {
+  TrainOptions options;
+  TrainerHooks hooks;
+  DistributedContext context;
+  std::unique_ptr<Communicator> communicator;
+  torch::Device device{torch::kCPU};
+  model::EndoDdc model{nullptr};
+  std::shared_ptr<torch::optim::AdamW> optimizer;
+  std::vector<torch::Tensor> parameters;
+  std::unique_ptr<GradientAllReducer> reducer;
+  SampleSource train_data, val_data;
+  TrainingState state;
+  bool resumed = false;
+  std::string checkpoint_dir;
+  std::ofstream log;
+
+  bool rank0() const { return context.rank == 0; }
+  void prepare(bool resume);
+  data::DepthBatch load_batch(const std::vector<int64_t>& order, int64_t first) const;
+  StepRecord step(const data::DepthBatch& batch, int64_t epoch, int64_t iteration, int64_t iters_per_epoch);
+  double validate(int64_t epoch);
+  std::string save_checkpoint_now();
+  int64_t checkpointed_step = -1;  // the same on every rank (collective decisions depend on it)
+};
+
+void Trainer::Impl::prepare(bool resume) {
+  options.validate();
+  if (options.threads > 0) torch::set_num_threads(static_cast<int>(options.threads));
+  device = pipeline::parse_device(options.device);
+  communicator = std::make_unique<Communicator>(context);
+  checkpoint_dir = (fs::path(options.out_dir) / "checkpoints").string();
+
+  // The same seed on every rank gives the same initialisation; the broadcast below makes sure.
+  torch::manual_seed(options.seed);
+  model = model::EndoDdc(model::resolve_model_options(options.model));
+  if (!options.init_weights.empty()) {
+    const auto n = initialise_from_weights(*model, options.init_weights, options.init_prefix);
+    if (rank0()) std::cerr << "endoddc_train: initialised " << n << " tensors from " << options.init_weights << "\n";
+  }
+  model->to(device);
+  model->train();
+  parameters = model->parameters();
+  optimizer = std::make_shared<torch::optim::AdamW>(
+      parameters, torch::optim::AdamWOptions(options.optimizer.lr)
+                      .betas({options.optimizer.betas[0], options.optimizer.betas[1]})
+                      .eps(options.optimizer.eps)
+                      .weight_decay(options.optimizer.weight_decay));
+
+  train_data = make_source(options.data, /*training=*/true);
+  val_data = make_source(options.data, /*training=*/false);
+  const auto per_rank = static_cast<int64_t>(train_data.size) / context.world_size;
+  if (per_rank < options.batch_size) {
+    throw TrainingError("the training set has " + std::to_string(train_data.size) + " samples: fewer than " +
+                        std::to_string(options.batch_size) + " per rank, so no batch can be formed");
+  }
+
+  state.model = model.ptr();
+  state.optimizer = optimizer;
+  state.train_options_json = train_options_to_json(options);
+  state.progress.data_seed = data::mix_seed(options.seed, kDataOrder);
+  if (resume) {
+    const auto found = load_latest_checkpoint(checkpoint_dir, state, /*remove_temporaries=*/rank0());
+    if (found) {
+      resumed = true;
+      checkpointed_step = state.progress.step;
+      restore_cpu_rng_state(state.cpu_rng_state);
+      for (const auto& skipped : found->skipped) std::cerr << "endoddc_train: skipped checkpoint " << skipped << "\n";
+      if (rank0()) {
+        std::cerr << "endoddc_train: resuming from " << found->path << " (step " << state.progress.step << ", epoch "
+                  << state.progress.epoch << ")\n";
+      }
+    } else if (rank0()) {
+      std::cerr << "endoddc_train: --resume: no checkpoint in " << checkpoint_dir << ", starting afresh\n";
+    }
+  }
+  broadcast_parameters(*communicator, *model);
+  reducer = std::make_unique<GradientAllReducer>(*communicator, parameters);
+
+  if (rank0()) {
+    fs::create_directories(options.out_dir);
+    const auto log_path = fs::path(options.out_dir) / "train_log.csv";
+    const bool fresh = !resumed || !fs::exists(log_path);
+    log.open(log_path, fresh ? std::ios::trunc : std::ios::app);
+    if (!log) throw TrainingError("cannot write " + log_path.string());
+    if (fresh) log << "step,epoch,lr,l1,l2,grad,noise,total,skipped,images_per_s,elapsed_s\n";
+  }
+}
+
+data::DepthBatch Trainer::Impl::load_batch(const std::vector<int64_t>& order, int64_t first) const {
+  std::vector<data::DepthSample> samples(static_cast<size_t>(options.batch_size));
+  auto load = [&](int64_t i) { samples[i] = train_data.get(static_cast<size_t>(order[first + i])); };
+  if (options.data.workers <= 1) {
+    for (int64_t i = 0; i < options.batch_size; ++i) load(i);
+  } else {
+    // Samples are functions of (seed, epoch, index) only, so loading them in parallel changes nothing.
+    std::vector<std::future<void>> pending;
+    for (int64_t i = 0; i < options.batch_size; ++i) pending.push_back(std::async(std::launch::async, load, i));
+    for (auto& f : pending) f.get();
+  }
+  return data::collate(samples);
+}
+
+StepRecord Trainer::Impl::step(const data::DepthBatch& batch, int64_t epoch, int64_t iteration, int64_t iters_per_epoch) {
+  StepRecord record;
+  record.step = state.progress.step + 1;
+  record.epoch = epoch;
+  record.lr = learning_rate(options, epoch, iteration, iters_per_epoch);
+  for (auto& group : optimizer->param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(record.lr);
+
+  const auto rgb = data::imagenet_normalize(batch.rgb).to(device);
+  const auto sparse = batch.sparse_depth_mm.to(device);
+  const auto gt = batch.gt_depth_mm.to(device);
+  model::ForwardOptions forward;
+  forward.seed = diffusion::derive_seed(options.seed ^ kStepNoise,
+                                        static_cast<uint64_t>(record.step) * context.world_size + context.rank);
+  const auto out = model->forward_train(rgb, sparse, forward);
+  const auto& loss = options.loss;
+  const bool log_depth = model->options().depth_format == model::DepthFormat::kExp;
+  const auto terms = combine_losses(
+      seq_l1_loss(out.depth_mm, gt, loss.max_depth_mm, loss.gamma), seq_l2_loss(out.depth_mm, gt, loss.max_depth_mm, loss.gamma),
+      seq_grad_l1_loss(out.depth_grad, gt, loss.max_depth_mm, loss.gamma, log_depth, model::kGruDownsampleRate),
+      out.noise_predicted.defined() ? noise_loss(out.noise_predicted, out.noise_target) : torch::Tensor(),
+      loss.weights, options.batch_size);
+  auto total = hooks.loss_override ? hooks.loss_override(record.step, terms.total) : terms.total;
+
+  optimizer->zero_grad();
+  bool finite = std::isfinite(total.item<double>());
+  if (finite) {
+    total.backward();
+    reducer->all_reduce();
+    finite = all_finite(parameters);
+    if (hooks.after_gradients) hooks.after_gradients(record.step, *model);
+  }
+  // Every rank must take the same decision, or their parameters part ways.
+  std::vector<torch::Tensor> flag{torch::tensor({finite ? 0.0 : 1.0}, torch::kDouble)};
+  communicator->all_reduce_sum(flag);
+  record.skipped = flag[0].item<double>() > 0.0;
+  if (record.skipped) {
+    optimizer->zero_grad();
+    ++state.progress.consecutive_nonfinite;
+  } else {
+    optimizer->step();
+    state.progress.consecutive_nonfinite = 0;
+  }
+  auto value = [](const torch::Tensor& t) { return t.defined() ? t.item<double>() : 0.0; };
+  record.l1 = value(terms.l1);
+  record.l2 = value(terms.l2);
+  record.grad = value(terms.grad);
+  record.noise = value(terms.noise);
+  record.total = value(total);
+  ++state.progress.step;
+  ++state.progress.step_in_epoch;
+  return record;
+}
+
+double Trainer::Impl::validate(int64_t epoch) {
+  if (val_data.size == 0) return std::numeric_limits<double>::quiet_NaN();
+  pipeline::PipelineOptions p;
+  p.network_height = options.data.height;
+  p.network_width = options.data.width;
+  p.max_depth_mm = options.loss.max_depth_mm * 1.5;
+  pipeline::CompletionPipeline completion(model, p);  // puts the model in eval mode per frame, then back
+  eval::EvaluatorOptions e;
+  e.points = options.data.points;
+  e.seed = data::mix_seed(options.seed, kValidationScenes);
+  e.baselines = {"nearest"};
+  std::ostringstream folder;
+  folder << "epoch_" << std::setw(3) << std::setfill('0') << epoch;
+  e.out_dir = (fs::path(options.out_dir) / "val" / folder.str()).string();
+  e.panel_frames = 4;
+  eval::DatasetFrameSource source(val_data.get, val_data.size, "validation");
+  const auto summary = eval::Evaluator(completion, e).run(source);
+  const double rmse = summary.model_summary.metrics.rmse;
+  const auto log_path = fs::path(options.out_dir) / "val_log.csv";
+  const bool fresh = !fs::exists(log_path);
+  std::ofstream val_log(log_path, std::ios::app);
+  if (fresh) val_log << "epoch,step,rmse_mm,mae_mm,rel,delta1,nearest_rmse_mm,nearest_mae_mm\n";
+  const auto& m = summary.model_summary.metrics;
+  const auto& n = summary.baselines.at(0).metrics;
+  val_log << epoch << "," << state.progress.step << "," << m.rmse << "," << m.mae << "," << m.rel << ","
+          << m.delta_1_25 << "," << n.rmse << "," << n.mae << "\n";
+  return rmse;
+}
+
+std::string Trainer::Impl::save_checkpoint_now() {
+  std::string path;
+  if (rank0()) {
+    state.cpu_rng_state = capture_cpu_rng_state();
+    path = save_checkpoint(checkpoint_dir, state, options.keep_checkpoints);
+  }
+  checkpointed_step = state.progress.step;
+  communicator->barrier();
+  return path;
+}
+
+Trainer::Trainer(TrainOptions options, bool resume, DistributedContext context, TrainerHooks hooks)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->options = std::move(options);
+  impl_->hooks = std::move(hooks);
+  impl_->context = context;
+  impl_->prepare(resume);
+}
+
+Trainer::~Trainer() = default;
+
+TrainResult Trainer::run() {
+  auto& s = *impl_;
+  auto& progress = s.state.progress;
+  const auto started = Clock::now();
+  const int64_t per_rank = static_cast<int64_t>(s.train_data.size) / s.context.world_size;
+  const int64_t iters_per_epoch = per_rank / s.options.batch_size;  // the last partial batch is dropped
+  const int64_t total_steps = s.options.max_steps > 0 ? std::min(s.options.max_steps, s.options.epochs * iters_per_epoch)
+                                                      : s.options.epochs * iters_per_epoch;
+  TrainResult result;
+  result.resumed = s.resumed;
+  const int64_t first_step = progress.step;
+  auto out_of_steps = [&] { return s.options.max_steps > 0 && progress.step >= s.options.max_steps; };
+
+  while (progress.epoch <= s.options.epochs && !out_of_steps()) {
+    const int64_t epoch = progress.epoch;
+    s.train_data.set_epoch(static_cast<uint64_t>(epoch));
+    const auto order = epoch_sample_order(static_cast<int64_t>(s.train_data.size), progress.data_seed, epoch,
+                                          s.context.rank, s.context.world_size);
+    // One batch is loaded ahead while the current one trains (workers > 0).
+    std::future<data::DepthBatch> next;
+    auto start_loading = [&](int64_t iteration) {
+      const int64_t first = iteration * s.options.batch_size;
+      if (s.options.data.workers > 0) {
+        next = std::async(std::launch::async, [&s, &order, first] { return s.load_batch(order, first); });
+      } else {
+        next = std::async(std::launch::deferred, [&s, &order, first] { return s.load_batch(order, first); });
+      }
+    };
+    if (progress.step_in_epoch < iters_per_epoch) start_loading(progress.step_in_epoch);
+    while (progress.step_in_epoch < iters_per_epoch && !out_of_steps()) {
+      const auto step_started = Clock::now();
+      const auto batch = next.get();
+      if (progress.step_in_epoch + 1 < iters_per_epoch) start_loading(progress.step_in_epoch + 1);
+      auto record = s.step(batch, epoch, progress.step_in_epoch + 1, iters_per_epoch);
+      const double step_s = std::chrono::duration<double>(Clock::now() - step_started).count();
+      record.images_per_s = static_cast<double>(s.options.batch_size * s.context.world_size) / step_s;
+      record.elapsed_s = std::chrono::duration<double>(Clock::now() - started).count();
+      if (record.skipped) ++result.skipped_steps;
+      if (s.rank0()) {
+        s.log << record.step << "," << record.epoch << "," << record.lr << "," << record.l1 << "," << record.l2 << ","
+              << record.grad << "," << record.noise << "," << record.total << "," << (record.skipped ? 1 : 0) << ","
+              << record.images_per_s << "," << record.elapsed_s << "\n";
+        s.log.flush();
+        if (s.hooks.progress_bar) {
+          const double done = static_cast<double>(progress.step - first_step);
+          const double eta = done > 0 ? record.elapsed_s / done * static_cast<double>(total_steps - progress.step) : 0.0;
+          std::cerr << "\r[epoch " << epoch << "/" << s.options.epochs << "] step " << progress.step << "/"
+                    << total_steps << "  loss " << std::fixed << std::setprecision(4) << record.total << "  "
+                    << std::setprecision(2) << record.images_per_s << " img/s  ETA " << format_duration(eta)
+                    << (record.skipped ? "  (skipped: non-finite)" : "") << "   " << std::flush;
+        }
+      }
+      if (s.hooks.on_step) s.hooks.on_step(record);
+      if (progress.consecutive_nonfinite >= s.options.max_consecutive_nonfinite) {
+        throw TrainingError(std::to_string(progress.consecutive_nonfinite) +
+                            " consecutive steps with a non-finite loss or gradient (at step " +
+                            std::to_string(progress.step) + "); stopping without writing them. The last checkpoint "
+                            "in " + s.checkpoint_dir + " holds finite weights; lower optimizer.lr or check the data.");
+      }
+      if (s.options.checkpoint_every_steps > 0 && progress.step % s.options.checkpoint_every_steps == 0) {
+        result.last_checkpoint = s.save_checkpoint_now();
+      }
+    }
+    if (progress.step_in_epoch < iters_per_epoch) break;  // max_steps inside the epoch
+    if (s.rank0() && s.hooks.progress_bar) std::cerr << "\n";
+    // The epoch is complete: validate, keep the best, and start the next epoch's position.
+    if (s.rank0()) {
+      const double rmse = s.validate(epoch);
+      if (std::isfinite(rmse)) {
+        std::cerr << "endoddc_train: epoch " << epoch << " validation RMSE " << rmse << " mm\n";
+        if (rmse < progress.best_val_rmse) {
+          progress.best_val_rmse = rmse;
+          progress.best_epoch = epoch;
+          model::save_model((fs::path(s.options.out_dir) / "model_best.safetensors").string(), s.model);
+        }
+      }
+    }
+    progress.epoch = epoch + 1;
+    progress.step_in_epoch = 0;
+    ++result.epochs_completed;
+    result.last_checkpoint = s.save_checkpoint_now();
+  }
+  if (s.rank0() && s.hooks.progress_bar) std::cerr << "\n";
+  if (s.checkpointed_step != progress.step) result.last_checkpoint = s.save_checkpoint_now();
+  if (s.rank0()) model::save_model((fs::path(s.options.out_dir) / "model_last.safetensors").string(), s.model);
+  result.steps = progress.step;
+  result.best_val_rmse_mm = progress.best_val_rmse;
+  if (s.hooks.on_finish) s.hooks.on_finish(*s.model);
+  return result;
+}
+
+}  // namespace endoddc::train

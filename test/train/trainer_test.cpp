@@ -1,0 +1,335 @@
+// The training loop on the tiny preset and small synthetic frames: logs, checkpoints, validation and
+// weights; resuming is bit-identical; non-finite steps are skipped and repeated ones stop the run;
+// two ranks over Gloo stay identical and follow one process trained on the same global batch.
+#include "endoddc/train/trainer.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "endoddc/io/safetensors.h"
+#include "endoddc/model/endoddc.h"
+#include "endoddc/model/model_options_io.h"
+#include "endoddc/model/model_weights.h"
+#include "endoddc/pipeline/completion_pipeline.h"
+#include "endoddc/train/checkpoint.h"
+
+namespace endoddc::train {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct TempDir {
+  fs::path path;
+  explicit TempDir(const std::string& name)
+      : path(fs::temp_directory_path() / ("endoddc_trainer_" + name + "_" + std::to_string(::getpid()))) {
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+  std::string operator/(const std::string& leaf) const { return (path / leaf).string(); }
+};
+
+TrainOptions tiny_options(const std::string& out_dir) {
+  TrainOptions o;
+  o.model = "tiny";
+  o.data.format = DataFormat::kSynthetic;
+  o.data.height = 64;
+  o.data.width = 96;
+  o.data.frames = 6;  // 3 steps per epoch at batch 2
+  o.data.val_frames = 2;
+  o.data.points = 100;
+  o.data.seed = 5;
+  o.batch_size = 2;
+  o.epochs = 2;
+  o.schedule.milestones = {2};
+  o.checkpoint_every_steps = 2;
+  o.keep_checkpoints = 10;
+  o.threads = 1;
+  o.out_dir = out_dir;
+  return o;
+}
+
+TrainerHooks quiet_hooks() {
+  TrainerHooks hooks;
+  hooks.progress_bar = false;
+  return hooks;
+}
+
+std::vector<std::string> lines_of(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+std::map<std::string, torch::Tensor> tensors_of(const std::string& path) {
+  const auto file = io::read_safetensors(path);
+  return {file.tensors.begin(), file.tensors.end()};
+}
+
+TEST(Trainer, ShortRunWritesLogsCheckpointsValidationAndWeights) {
+  TempDir dir("short");
+  const auto options = tiny_options(dir.path.string());
+  std::vector<StepRecord> steps;
+  auto hooks = quiet_hooks();
+  hooks.on_step = [&](const StepRecord& r) { steps.push_back(r); };
+  const auto result = Trainer(options, /*resume=*/false, {}, hooks).run();
+  EXPECT_EQ(result.steps, 6);
+  EXPECT_EQ(result.epochs_completed, 2);
+  EXPECT_EQ(result.skipped_steps, 0);
+  ASSERT_EQ(steps.size(), 6u);
+  // The reference schedule: warm-up in epoch 1 (n / (iters + 1)), lr0 in epoch 2 (milestone after 2).
+  EXPECT_DOUBLE_EQ(steps[0].lr, options.optimizer.lr * 1.0 / 4.0);
+  EXPECT_DOUBLE_EQ(steps[2].lr, options.optimizer.lr * 3.0 / 4.0);
+  EXPECT_DOUBLE_EQ(steps[3].lr, options.optimizer.lr);
+  for (const auto& r : steps) {
+    EXPECT_TRUE(std::isfinite(r.total) && r.total > 0) << r.step;
+    EXPECT_GT(r.noise, 0.0);
+    EXPECT_GT(r.images_per_s, 0.0);
+  }
+
+  const auto log = lines_of(dir / "train_log.csv");
+  ASSERT_EQ(log.size(), 7u);
+  EXPECT_EQ(log[0], "step,epoch,lr,l1,l2,grad,noise,total,skipped,images_per_s,elapsed_s");
+  EXPECT_EQ(log[6].rfind("6,2,", 0), 0u) << log[6];
+  EXPECT_EQ(lines_of(dir / "val_log.csv").size(), 3u);
+  EXPECT_TRUE(fs::exists(dir / "val/epoch_001/summary.json"));
+  EXPECT_TRUE(fs::exists(dir / "val/epoch_002/summary.json"));
+  EXPECT_FALSE(fs::is_empty(dir / "val/epoch_002/panels"));
+  std::vector<int64_t> saved;
+  for (const auto& c : list_checkpoints(dir / "checkpoints")) saved.push_back(c.step);
+  EXPECT_EQ(saved, (std::vector<int64_t>{2, 3, 4, 6}));  // every 2 steps and at each epoch's end
+  EXPECT_TRUE(std::isfinite(result.best_val_rmse_mm));
+
+  // The weights load where users load them: the completion pipeline.
+  for (const char* name : {"model_best.safetensors", "model_last.safetensors"}) {
+    pipeline::PipelineOptions p;
+    p.weights = dir / name;
+    pipeline::CompletionPipeline completion(p);
+    EXPECT_EQ(completion.model_options().preset, "tiny") << name;
+  }
+}
+
+TEST(Trainer, ResumingGivesTheSameParametersAsOneRun) {
+  TempDir dir("resume");
+  auto once = tiny_options(dir / "once");
+  once.max_steps = 5;  // crosses an epoch end (validation) and a mid-epoch checkpoint
+  Trainer(once, false, {}, quiet_hooks()).run();
+
+  auto split = tiny_options(dir / "split");
+  split.max_steps = 2;
+  EXPECT_EQ(Trainer(split, false, {}, quiet_hooks()).run().steps, 2);
+  split.max_steps = 5;
+  const auto resumed = Trainer(split, /*resume=*/true, {}, quiet_hooks()).run();
+  EXPECT_TRUE(resumed.resumed);
+  EXPECT_EQ(resumed.steps, 5);
+
+  const auto a = tensors_of(dir / "once/model_last.safetensors");
+  const auto b = tensors_of(dir / "split/model_last.safetensors");
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [name, tensor] : a) EXPECT_TRUE(torch::equal(tensor, b.at(name))) << name;
+  // The logs join up: one header, steps 1..5 once each.
+  const auto log = lines_of(dir / "split/train_log.csv");
+  ASSERT_EQ(log.size(), 6u);
+  for (int64_t step = 1; step <= 5; ++step) EXPECT_EQ(log[step].rfind(std::to_string(step) + ",", 0), 0u);
+}
+
+TEST(Trainer, NonFiniteStepsAreSkippedAndRepeatedOnesStopTheRun) {
+  TempDir dir("nonfinite");
+  auto options = tiny_options(dir.path.string());
+  options.max_consecutive_nonfinite = 2;
+  auto hooks = quiet_hooks();
+  // Step 2 alone is poisoned first: skipped, counted, no update.
+  std::map<std::string, torch::Tensor> before_step_2;
+  hooks.loss_override = [&](int64_t step, const torch::Tensor& total) {
+    return step == 2 || step >= 4 ? total * std::numeric_limits<double>::quiet_NaN() : total;
+  };
+  std::vector<StepRecord> steps;
+  hooks.on_step = [&](const StepRecord& r) { steps.push_back(r); };
+  try {
+    Trainer(options, false, {}, hooks).run();
+    FAIL() << "the run went on after repeated non-finite losses";
+  } catch (const TrainingError& e) {
+    EXPECT_NE(std::string(e.what()).find("2 consecutive steps with a non-finite loss"), std::string::npos) << e.what();
+  }
+  ASSERT_EQ(steps.size(), 5u);
+  EXPECT_FALSE(steps[0].skipped);
+  EXPECT_TRUE(steps[1].skipped);
+  EXPECT_FALSE(steps[2].skipped);
+  EXPECT_TRUE(steps[3].skipped && steps[4].skipped);
+  // Nothing non-finite reached the disk: every checkpoint and the best model are finite.
+  for (const auto& c : list_checkpoints(dir / "checkpoints")) {
+    for (const auto& [name, tensor] : tensors_of(c.path)) {
+      if (tensor.is_floating_point()) EXPECT_TRUE(torch::isfinite(tensor).all().item<bool>()) << c.path << " " << name;
+    }
+  }
+  const auto log = lines_of(dir / "train_log.csv");
+  ASSERT_EQ(log.size(), 6u);
+  EXPECT_NE(log[2].find(",1,"), std::string::npos) << log[2];  // the skipped column of step 2
+}
+
+TEST(Trainer, SkippedStepLeavesTheParametersUnchanged) {
+  TempDir dir("skip");
+  auto options = tiny_options(dir.path.string());
+  options.max_steps = 2;
+  options.checkpoint_every_steps = 1;
+  auto hooks = quiet_hooks();
+  hooks.loss_override = [](int64_t step, const torch::Tensor& total) {
+    return step == 2 ? total * std::numeric_limits<double>::infinity() : total;
+  };
+  Trainer(options, false, {}, hooks).run();
+  const auto checkpoints = list_checkpoints(dir / "checkpoints");
+  ASSERT_EQ(checkpoints.size(), 2u);
+  const auto after_1 = tensors_of(checkpoints[0].path), after_2 = tensors_of(checkpoints[1].path);
+  for (const auto& [name, tensor] : after_1) {
+    if (name.rfind("model.", 0) == 0 && name.find("running_") == std::string::npos &&
+        name.find("num_batches_tracked") == std::string::npos) {
+      EXPECT_TRUE(torch::equal(tensor, after_2.at(name))) << name;
+    }
+  }
+}
+
+TEST(Trainer, InitialisesByPrefixFromAWeightsFile) {
+  TempDir dir("init");
+  torch::manual_seed(77);
+  model::EndoDdc source(model::preset("tiny"));
+  model::save_model(dir / "source.safetensors", source);
+  torch::manual_seed(78);
+  model::EndoDdc target(model::preset("tiny"));
+  const auto loaded = initialise_from_weights(*target, dir / "source.safetensors", "backbone.");
+  EXPECT_GT(loaded, 0);
+  torch::manual_seed(78);
+  const auto untouched = model::EndoDdc(model::preset("tiny"))->named_parameters();
+  const auto s = source->named_parameters(), t = target->named_parameters();
+  int64_t compared = 0;
+  for (const auto& p : s) {
+    // Constant initialisations (norm scales, zeroed layers) are equal whatever was loaded.
+    if (torch::equal(p.value(), untouched[p.key()])) continue;
+    const bool in_prefix = p.key().rfind("backbone.", 0) == 0;
+    EXPECT_EQ(torch::equal(p.value(), t[p.key()]), in_prefix) << p.key();
+    ++compared;
+  }
+  EXPECT_GT(compared, 10);
+  EXPECT_THROW(initialise_from_weights(*target, dir / "source.safetensors", "no_such_module."), TrainingError);
+  model::EndoDdc other(model::preset("small"));
+  EXPECT_THROW(initialise_from_weights(*other, dir / "source.safetensors", ""), TrainingError);
+}
+
+TEST(Trainer, EmptyDataIsAClearError) {
+  TempDir dir("empty");
+  auto options = tiny_options(dir.path.string());
+  options.data.frames = 1;  // fewer than one batch
+  try {
+    Trainer(options, false, {}, quiet_hooks());
+    FAIL() << "accepted a data set without a batch";
+  } catch (const TrainingError& e) {
+    EXPECT_NE(std::string(e.what()).find("no batch can be formed"), std::string::npos) << e.what();
+  }
+}
+
+int free_port() {
+  // The kernel's next ephemeral ports are unlikely to be taken within the test; Gloo fails loudly if so.
+  return 20000 + static_cast<int>(::getpid() % 20000);
+}
+
+// Concatenated gradients of a module (the averaged ones, when captured after the all-reduce).
+torch::Tensor flat_gradients(torch::nn::Module& model) {
+  std::vector<torch::Tensor> parts;
+  for (const auto& p : model.parameters()) {
+    if (p.grad().defined()) parts.push_back(p.grad().detach().reshape({-1}).to(torch::kDouble));
+  }
+  return torch::cat(parts);
+}
+
+TEST(Trainer, TwoRanksStayIdenticalAndFollowOneProcessOnTheSameGlobalBatch) {
+  if (!gloo_available()) GTEST_SKIP() << "this libtorch has no Gloo";
+  TempDir dir("ranks");
+  // Without the diffusion and stochastic depth, what differs between two ranks of batch 1 and one
+  // process of batch 2 on the same global batch is BatchNorm alone: each rank normalises its own
+  // sample (no SyncBatchNorm). The diffusion would add each rank's own noise draw, and drop path
+  // each rank's own draws from the shared generator.
+  {
+    std::ofstream model(dir / "tiny_no_diffusion.yaml");
+    model << "preset: tiny\nuse_diffusion: false\nbackbone: {pvt: {drop_path_rate: 0.0}}\n";
+  }
+  // Every run starts from one saved initialisation: the rank threads of this test share the global
+  // generator, so their own initialisations would interleave (separate processes would not).
+  {
+    torch::manual_seed(3);
+    model::EndoDdc initial(model::load_model_options(dir / "tiny_no_diffusion.yaml"));
+    model::save_model(dir / "initial.safetensors", initial);
+  }
+  auto base = tiny_options(dir / "single");
+  base.model = dir / "tiny_no_diffusion.yaml";
+  base.init_weights = dir / "initial.safetensors";
+  base.max_steps = 2;
+  base.data.val_frames = 0;
+  base.data.augment = false;
+  base.checkpoint_every_steps = 0;
+  torch::Tensor single_gradient;
+  auto single_hooks = quiet_hooks();
+  single_hooks.after_gradients = [&](int64_t step, torch::nn::Module& model) {
+    if (step == 1) single_gradient = flat_gradients(model);
+  };
+  Trainer(base, false, {}, single_hooks).run();
+
+  auto ranked = base;
+  ranked.batch_size = 1;
+  const int port = free_port();
+  std::vector<std::string> errors(2);
+  std::vector<torch::Tensor> rank_gradient(2);
+  std::vector<std::map<std::string, torch::Tensor>> trained(2);
+  std::vector<std::thread> ranks;
+  for (int rank = 0; rank < 2; ++rank) {
+    // Two ranks over Gloo on 127.0.0.1: threads of this process, one process group each.
+    ranks.emplace_back([&, rank] {
+      try {
+        DistributedContext context;
+        context.rank = rank;
+        context.world_size = 2;
+        context.local_rank = rank;
+        context.master_addr = "127.0.0.1";
+        context.master_port = port;
+        auto options = ranked;
+        options.out_dir = dir / ("rank" + std::to_string(rank));
+        auto hooks = quiet_hooks();
+        hooks.after_gradients = [&rank_gradient, rank](int64_t step, torch::nn::Module& model) {
+          if (step == 1) rank_gradient[rank] = flat_gradients(model);
+        };
+        hooks.on_finish = [&trained, rank](torch::nn::Module& model) {
+          for (const auto& p : model.named_parameters()) trained[rank][p.key()] = p.value().detach().clone();
+        };
+        Trainer(options, false, context, hooks).run();
+      } catch (const std::exception& e) {
+        errors[rank] = e.what();
+      }
+    });
+  }
+  for (auto& t : ranks) t.join();
+  ASSERT_EQ(errors[0], "");
+  ASSERT_EQ(errors[1], "");
+  // The ranks average to the same gradient and end with bit-identical parameters; rank 0 alone writes.
+  EXPECT_TRUE(torch::equal(rank_gradient[0], rank_gradient[1]));
+  ASSERT_EQ(trained[0].size(), trained[1].size());
+  for (const auto& [name, tensor] : trained[0]) EXPECT_TRUE(torch::equal(tensor, trained[1].at(name))) << name;
+  EXPECT_TRUE(fs::exists(dir / "rank0/model_last.safetensors"));
+  EXPECT_FALSE(fs::exists(dir / "rank1/model_last.safetensors"));
+  // Against one process on the same two samples: the averaged gradient points the same way and has
+  // about the same size (per-rank BatchNorm statistics are the only difference).
+  ASSERT_EQ(single_gradient.sizes(), rank_gradient[0].sizes());
+  const double cosine = (single_gradient * rank_gradient[0]).sum().item<double>() /
+                        (single_gradient.norm().item<double>() * rank_gradient[0].norm().item<double>());
+  const double norm_ratio = rank_gradient[0].norm().item<double>() / single_gradient.norm().item<double>();
+  std::cout << "two ranks vs one process, first-step gradient: cosine " << cosine << ", norm ratio " << norm_ratio
+            << "\n";
+  // Measured on this setup: cosine 0.983, norm ratio 1.005 (deterministic: one initialisation, fixed data).
+  EXPECT_GT(cosine, 0.95);
+  EXPECT_NEAR(norm_ratio, 1.0, 0.1);
+}
+
+}  // namespace
+}  // namespace endoddc::train
