@@ -25,7 +25,9 @@ if(Torch_DIR)
   if(NOT Caffe2_DIR AND EXISTS "${Torch_DIR}/../Caffe2")
     get_filename_component(Caffe2_DIR "${Torch_DIR}/../Caffe2" ABSOLUTE CACHE)
   endif()
+  # The same for the libraries TorchConfig looks up by name (it searches the system paths first).
   find_library(c10_LIBRARY c10 PATHS "${endoddc_torch_prefix}/lib" NO_DEFAULT_PATH)
+  find_library(TORCH_LIBRARY torch PATHS "${endoddc_torch_prefix}/lib" NO_DEFAULT_PATH)
 endif()
 find_package(Torch REQUIRED)
 # CUDA-only code (device memory statistics, later graphs) compiles only against a CUDA libtorch.
