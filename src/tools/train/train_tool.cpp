@@ -1,5 +1,6 @@
 #include "train/train_tool.h"
 
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 
@@ -41,8 +42,11 @@ int run_training(const train::TrainOptions& options, bool resume, bool progress_
   const auto result = trainer.run();
   if (context.rank == 0) {
     std::cout << "endoddc_train: " << result.steps << " steps (" << result.epochs_completed << " epochs this run, "
-              << result.skipped_steps << " skipped), " << context.world_size << " process(es); best validation RMSE "
-              << result.best_val_rmse_mm << " mm; outputs in " << options.out_dir << "\n";
+              << result.skipped_steps << " skipped), " << context.world_size << " process(es); "
+              << (std::isfinite(result.best_val_rmse_mm)
+                      ? "best validation RMSE " + std::to_string(result.best_val_rmse_mm) + " mm"
+                      : std::string("no validation"))
+              << "; outputs in " << options.out_dir << "\n";
   }
   return 0;
 }
