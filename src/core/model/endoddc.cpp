@@ -126,7 +126,7 @@ InferenceOutput EndoDdcImpl::infer(const torch::Tensor& rgb, const torch::Tensor
                                    const ForwardOptions& forward) {
   TORCH_CHECK(!is_training(), "EndoDdc::infer: the model is in training mode; call eval() first "
                               "(BatchNorm and dropout behave differently in training)");
-  check_network_inputs(rgb, sparse_depth_mm, backbone_->parameters().front(), "EndoDdc");
+  check_network_inputs(rgb, sparse_depth_mm, prop_layer_->parameters(/*recurse=*/false).front(), "EndoDdc");
   c10::InferenceMode inference_mode;
   Pass pass;
   run(rgb, sparse_depth_mm, forward, /*full_graph=*/false, pass);
@@ -141,7 +141,7 @@ InferenceOutput EndoDdcImpl::infer(const torch::Tensor& rgb, const torch::Tensor
 
 TrainingOutput EndoDdcImpl::forward_train(const torch::Tensor& rgb, const torch::Tensor& sparse_depth_mm,
                                           const ForwardOptions& forward) {
-  check_network_inputs(rgb, sparse_depth_mm, backbone_->parameters().front(), "EndoDdc");
+  check_network_inputs(rgb, sparse_depth_mm, prop_layer_->parameters(/*recurse=*/false).front(), "EndoDdc");
   Pass pass;
   run(rgb, sparse_depth_mm, forward, /*full_graph=*/true, pass);
   return std::move(pass.train);

@@ -120,11 +120,13 @@ SampleSource make_source(const TrainDataOptions& d, bool training) {
   return {};
 }
 
+// One host synchronisation for all gradients, not one per parameter.
 bool all_finite(const std::vector<torch::Tensor>& parameters) {
+  std::vector<torch::Tensor> checks;
   for (const auto& p : parameters) {
-    if (p.grad().defined() && !torch::isfinite(p.grad()).all().item<bool>()) return false;
+    if (p.grad().defined()) checks.push_back(torch::isfinite(p.grad()).all());
   }
-  return true;
+  return checks.empty() || torch::stack(checks).all().item<bool>();
 }
 
 std::string format_duration(double seconds) {
