@@ -112,6 +112,43 @@ TEST(SynthWriter, SequenceWithPoses) {
   EXPECT_LT(d, 2.0);
 }
 
+TEST(SynthWriter, SettingsChoiceReachesEveryScene) {
+  for (const auto& name : synth_settings_names()) EXPECT_EQ(synth_settings_name(parse_synth_settings(name)), name);
+  EXPECT_THROW(parse_synth_settings("sunny"), DataError);
+
+  TempDir dir("synth_settings");
+  auto o = small(dir.path(), SynthFormat::kC3vd);
+  const auto defaults = synthetic_split_options(o, DataSplit::kTest);
+  EXPECT_FALSE(defaults.randomization.has_value());
+
+  o.settings = parse_synth_settings("randomized");
+  const auto randomized = synthetic_split_options(o, DataSplit::kTest);
+  ASSERT_TRUE(randomized.randomization.has_value());
+  SyntheticColonDataset drawn(randomized, raw());
+  const auto training = training_randomization();
+  EXPECT_TRUE(outside_ranges(training, drawn.settings(0)).empty());
+  // Scenes draw their own settings: two sequences differ in at least their radius.
+  EXPECT_NE(drawn.settings(0).scene.radius_mm, drawn.settings(1).scene.radius_mm);
+
+  for (const auto h : held_out_settings()) {
+    o.settings = {SynthSettings::kHeldOut, h};
+    const auto held = synthetic_split_options(o, DataSplit::kTest);
+    EXPECT_FALSE(held.randomization.has_value());
+    SyntheticColonDataset fixed(held, raw());
+    // Every scene lies outside the training ranges, and all scenes share the one setting.
+    EXPECT_FALSE(outside_ranges(training, fixed.settings(0)).empty()) << held_out_name(h);
+    EXPECT_EQ(outside_ranges(training, fixed.settings(0)), outside_ranges(training, fixed.settings(2)));
+    // The image size and intrinsics stay the writer's.
+    EXPECT_EQ(held.render.height, o.height);
+    EXPECT_EQ(held.render.width, o.width);
+  }
+
+  o.settings = parse_synth_settings("tissue");
+  write_synthetic(o);
+  std::ifstream manifest(dir.file("manifest.json"));
+  EXPECT_EQ(nlohmann::json::parse(manifest).at("settings"), "tissue");
+}
+
 TEST(SynthWriter, BadOptions) {
   auto o = small("", SynthFormat::kC3vd);
   EXPECT_THROW(write_synthetic(o), DataError);

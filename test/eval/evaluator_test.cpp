@@ -498,5 +498,40 @@ TEST(EvaluatorOptions, ReadAndWriteThroughTheOneSchema) {
                io::ConfigError);
 }
 
+// The self-check's report: a random network is worse than nearest fill on every frame, the
+// self-check says so, and the truth (GT) agrees; frames.csv carries the per-frame estimates.
+TEST(Evaluator, ReportsHowTheSelfCheckTracksTheTruth) {
+  test::TempDir dir("eval_self_check");
+  torch::manual_seed(0);
+  pipeline::PipelineOptions p;
+  p.model = "tiny";
+  p.network_height = kHeight;
+  p.network_width = kWidth;
+  p.threads = 1;
+  p.self_check.enabled = true;
+  pipeline::CompletionPipeline checked(p);
+  auto o = options_with({"nearest"});
+  o.out_dir = dir.path();
+  auto source = synthetic_source();
+  const auto s = Evaluator(checked, o).run(*source);
+  ASSERT_TRUE(s.self_check.has_value());
+  EXPECT_EQ(s.self_check->checked_frames, kFrames);
+  EXPECT_EQ(s.self_check->model_worse_frames, kFrames);
+  EXPECT_EQ(s.self_check->truly_worse_frames, kFrames);
+  EXPECT_DOUBLE_EQ(s.self_check->verdict_agreement, 1.0);
+  EXPECT_GE(s.self_check->mae_rank_correlation, -1.0);
+  EXPECT_LE(s.self_check->mae_rank_correlation, 1.0);
+  const auto summary = Json::parse(read_text(s.summary_json));
+  EXPECT_EQ(summary.at("self_check").at("checked_frames"), kFrames);
+  const auto rows = lines_of(read_text(s.frames_csv));
+  ASSERT_EQ(rows.size(), 1 + 2 * kFrames);
+  EXPECT_NE(rows[0].find("self_check_model_mae_mm"), std::string::npos);
+  EXPECT_EQ(rows[1].find(",,,"), std::string::npos);                     // the model's row: estimates
+  EXPECT_EQ(rows[2].substr(rows[2].size() - 3), ",,,");                 // a baseline's: none
+  // Without the self-check the summary says so.
+  auto plain_source = synthetic_source();
+  EXPECT_FALSE(Evaluator(tiny_pipeline(), options_with({"nearest"})).run(*plain_source).self_check.has_value());
+}
+
 }  // namespace
 }  // namespace endoddc::eval

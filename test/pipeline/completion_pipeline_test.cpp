@@ -222,9 +222,11 @@ TEST(CompletionPipeline, BadConfigurationIsAConfigError) {
   bad = options;
   bad.model = "enormous";
   expect_config_error(bad, "neither a model preset");
-  bad = options;
+  bad = PipelineOptions{};
   bad.weights = "/nonexistent/weights.safetensors";
   expect_config_error(bad, "does not exist");
+  bad.model = "tiny";
+  expect_config_error(bad, "exclude each other");
   bad = options;
   bad.network_height = 66;
   expect_config_error(bad, "network_height");

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "endoddc/data/scene_randomization.h"
 #include "endoddc/data/synthetic_colon.h"
 #include "endoddc/data/synthetic_colon_dataset.h"
 
@@ -26,6 +27,24 @@ namespace endoddc::data {
 enum class SynthFormat { kC3vd, kH5 };
 /// "c3vd" or "h5"; throws DataError("format", ...) otherwise.
 SynthFormat parse_synth_format(const std::string& name);
+
+/// Which renderer settings the written scenes have.
+enum class SynthSettings {
+  kDefault,     ///< every scene the renderer's defaults (inside the training ranges)
+  kRandomized,  ///< each scene drawn from the training ranges (training_randomization())
+  kHeldOut,     ///< one fixed held-out setting (SynthWriterOptions::held_out), outside them
+};
+/// The settings named "default", "randomized" or a held-out setting's name ("light_placement",
+/// "exposure_mode", "tissue", "wall_shape", "all"); throws DataError("settings", ...) otherwise.
+struct SynthSettingsChoice {
+  SynthSettings kind = SynthSettings::kDefault;
+  HeldOutSetting held_out = HeldOutSetting::kAll;  ///< kind == kHeldOut only
+};
+SynthSettingsChoice parse_synth_settings(const std::string& name);
+/// The name parse_synth_settings reads back.
+std::string synth_settings_name(const SynthSettingsChoice& choice);
+/// Every name parse_synth_settings accepts.
+std::vector<std::string> synth_settings_names();
 
 enum class DataSplit { kTrain = 0, kVal = 1, kTest = 2 };
 const char* split_name(DataSplit split);
@@ -46,6 +65,8 @@ struct SynthWriterOptions {
   ColonSceneOptions scene = SyntheticColonDatasetOptions{}.scene;  ///< length 0: what the path needs
   ColonRenderOptions render;        ///< height and width are taken from above
   CameraPathOptions path;           ///< step_mm is taken from above
+  /// Applied on top of scene and render; recorded in the manifest so an evaluation says what it ran on.
+  SynthSettingsChoice settings;
 };
 
 /// The frames of each split: round(frames * fraction) for train and val, the rest for test.

@@ -138,7 +138,8 @@ void visit(V& v, EvaluatorOptions& o) {
 /// rmse_mm, mae_mm, irmse_per_mm, imae_per_mm, rel, delta1 (δ < 1.25), delta2 (< 1.25²),
 /// delta3 (< 1.25³), delta1_02, delta1_05, delta1_10.
 const std::array<const char*, 11>& metric_keys();
-/// index, id, method, the metric keys, coverage, latency_ms, sparse_count.
+/// index, id, method, the metric keys, coverage, latency_ms, sparse_count, and the self-check's
+/// self_check_model_mae_mm, self_check_nearest_mae_mm, fallback (empty unless checked; model rows).
 const std::vector<std::string>& frames_csv_columns();
 
 /// One method on one frame.
@@ -150,6 +151,21 @@ struct FrameRecord {
   double coverage = 0.0;    ///< share of the evaluated pixels where the completion is valid
   double latency_ms = 0.0;  ///< the pipeline's total, or the baseline's wall time
   int64_t sparse_count = 0; ///< valid sparse samples the pipeline used
+  pipeline::SelfCheckResult self_check;  ///< the model's row: the pipeline's verdict on the frame
+};
+
+/// How well the pipeline's self-check (held-out samples) tracked the truth (ground truth) over a
+/// run; only when the pipeline ran it. The truth of "worse than nearest fill" is the model's RMSE
+/// against GT above the "nearest" baseline's on the same frame (that baseline must be evaluated).
+struct SelfCheckSummary {
+  int64_t checked_frames = 0;
+  int64_t model_worse_frames = 0;   ///< frames the self-check found the model worse than nearest fill
+  int64_t truly_worse_frames = -1;  ///< frames where it was (vs GT); -1 = no nearest baseline
+  double verdict_agreement = -1.0;  ///< share of checked frames where the verdict matched; -1 = unknown
+  /// Spearman correlation over checked frames of the self-check's model MAE and the true MAE; 0
+  /// with fewer than 2 frames.
+  double mae_rank_correlation = 0.0;
+  int64_t fallback_frames = 0;
 };
 
 struct SkippedFrame {
@@ -183,6 +199,7 @@ struct EvalSummary {
   double sparse_residual_p90_mm = 0.0;     ///< mean over frames of SparseResidual::p90_abs_mm
   double peak_host_memory_mb = 0.0;        ///< the process's peak RSS at the end of the run
   double peak_device_memory_mb = -1.0;     ///< CUDA tensors' peak during the run; < 0 = not measured
+  std::optional<SelfCheckSummary> self_check;  ///< when the pipeline's self-check is enabled
   std::vector<FrameRecord> records;        ///< per frame: the model, then the baselines
   std::vector<std::string> panel_files;    ///< written panels
   std::string frames_csv;                  ///< path written, empty if none
@@ -199,7 +216,9 @@ struct SweepPoint {
 /// seed, frames, skipped (count), skipped_frames [{index, id, reason}], rmse_mm, mae_mm, rel,
 /// delta1, metrics {all 11 keys}, coverage, latency_ms {median, p90, p99, mean, max, count},
 /// stage_latency_median_ms {<stage>: ms}, sparse_count, sparse_residual_mm {median, p90},
-/// peak_host_memory_mb, peak_device_memory_mb (null if not measured), baselines {<name>: {rmse_mm,
+/// peak_host_memory_mb, peak_device_memory_mb (null if not measured), self_check ({checked_frames,
+/// model_worse_frames, truly_worse_frames, verdict_agreement, mae_rank_correlation, fallback_frames}
+/// or null when the pipeline ran none), baselines {<name>: {rmse_mm,
 /// mae_mm, rel, delta1, metrics, latency_ms}}, panels [file names]); with a sweep, "sweep":
 /// {"<N>": the same block for each point count}. Throws EvalError if the file cannot be written.
 void write_summary_json(const std::string& path, const EvalSummary& main, const std::vector<SweepPoint>& sweep = {});

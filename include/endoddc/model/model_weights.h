@@ -28,5 +28,7 @@ struct LoadedModel {
 /// bare weights, e.g. converted from a PyTorch checkpoint) and loads its tensors by name.
 /// Strict: any missing, unexpected or mis-shaped tensor throws io::WeightsError naming them.
 LoadedModel load_model(const std::string& path, const ModelOptions* options_override = nullptr);
+/// The same for a file already read (or parsed from memory, as the shipped model is).
+LoadedModel load_model(const io::TensorFile& file, const ModelOptions* options_override = nullptr);
 
 }  // namespace endoddc::model

@@ -21,6 +21,7 @@
 #include "endoddc/pipeline/frame_geometry.h"
 #include "endoddc/pipeline/input_error.h"
 #include "endoddc/pipeline/precision.h"
+#include "endoddc/pipeline/self_check.h"
 #include "endoddc/pipeline/stage_timer.h"
 
 namespace endoddc::pipeline {
@@ -52,14 +53,19 @@ struct CompletionResult {
   torch::Tensor valid;     ///< [H,W] bool CPU: supported and within [min_depth_mm, max_depth_mm]
   torch::Tensor supported; ///< [H,W] bool CPU: pixels the network sees (all but a crop's cut-off)
   data::Intrinsics K;      ///< = the input's intrinsics (the output lies on the input grid)
-  int64_t sparse_count = 0;  ///< valid sparse samples given (after projection of points)
-  SparseResidual residual;
+  int64_t sparse_count = 0;  ///< valid sparse samples in the frame (after projection of points)
+  int64_t sparse_used = 0;   ///< of them given to the network (all but the self-check's held-out ones)
+  SparseResidual residual;   ///< at the samples the network was given (all but the held-out ones)
+  SelfCheckResult self_check;
   PipelineTimings timings;
 };
 
 struct PipelineOptions {
-  std::string model = "small";  ///< preset or model YAML; used only when `weights` is empty
-  std::string weights;          ///< safetensors file with its options; empty = random weights (tests)
+  /// Which network: neither set = the shipped default model (shipped_model.h); `weights` = a
+  /// safetensors file with its options (endoddc_train's output); `model` = a preset or model YAML
+  /// with random weights (tests, timing). Setting both is an error.
+  std::string model;
+  std::string weights;
   std::string device = "cpu";   ///< cpu | cuda | cuda:N
   std::string precision = "fp32";  ///< fp32 | bf16 | fp16 (autocast, see precision.h)
   int64_t threads = 0;          ///< intra-op threads; 0 keeps libtorch's default
@@ -68,6 +74,7 @@ struct PipelineOptions {
   FitMode fit = FitMode::kCrop;
   double min_depth_mm = 0.5;    ///< output depth below this is invalid
   double max_depth_mm = 150.0;  ///< output depth above this is invalid
+  SelfCheckOptions self_check;  ///< hold out samples to check the network on every frame
 
   /// Throws io::ConfigError naming the field for an inconsistent value.
   void validate() const;
@@ -86,6 +93,8 @@ void visit(V& v, PipelineOptions& o) {
   v.enum_field("fit", o.fit, parse_fit_mode);
   v.field("min_depth_mm", o.min_depth_mm);
   v.field("max_depth_mm", o.max_depth_mm);
+  auto self_check = v.child("self_check");
+  visit(self_check, o.self_check);
 }
 
 /// PipelineOptions from a YAML/JSON document (absent keys keep their defaults), validated.

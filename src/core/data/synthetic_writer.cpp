@@ -111,6 +111,53 @@ std::array<int64_t, 3> split_counts(int64_t frames, const std::array<double, 3>&
 
 uint64_t split_seed(uint64_t seed, DataSplit split) { return mix_seed(seed, 1 + static_cast<uint64_t>(split)); }
 
+SynthSettingsChoice parse_synth_settings(const std::string& name) {
+  if (name == "default") return {};
+  if (name == "randomized") return {SynthSettings::kRandomized};
+  for (const auto h : held_out_settings()) {
+    if (name == held_out_name(h)) return {SynthSettings::kHeldOut, h};
+  }
+  std::string known;
+  for (const auto& n : synth_settings_names()) known += (known.empty() ? "" : ", ") + n;
+  throw DataError("settings", "unknown '" + name + "' (known: " + known + ")");
+}
+
+std::string synth_settings_name(const SynthSettingsChoice& choice) {
+  switch (choice.kind) {
+    case SynthSettings::kDefault:
+      return "default";
+    case SynthSettings::kRandomized:
+      return "randomized";
+    case SynthSettings::kHeldOut:
+      return held_out_name(choice.held_out);
+  }
+  return "?";
+}
+
+std::vector<std::string> synth_settings_names() {
+  std::vector<std::string> names{"default", "randomized"};
+  for (const auto h : held_out_settings()) names.emplace_back(held_out_name(h));
+  return names;
+}
+
+namespace {
+
+// The writer's settings choice applied to a dataset built from its scene and render options.
+SyntheticColonDatasetOptions with_settings(SyntheticColonDatasetOptions d, const SynthSettingsChoice& choice) {
+  switch (choice.kind) {
+    case SynthSettings::kDefault:
+      return d;
+    case SynthSettings::kRandomized:
+      d.randomization = training_randomization();
+      return d;
+    case SynthSettings::kHeldOut:
+      return with_fixed_settings(d, held_out(choice.held_out, {d.scene, d.render}));
+  }
+  return d;
+}
+
+}  // namespace
+
 SyntheticColonDatasetOptions synthetic_split_options(const SynthWriterOptions& o, DataSplit split) {
   SyntheticColonDatasetOptions d;
   d.scene = o.scene;
@@ -120,7 +167,7 @@ SyntheticColonDatasetOptions synthetic_split_options(const SynthWriterOptions& o
   d.frames = split_counts(o.frames, o.split_fractions)[static_cast<size_t>(split)];
   d.frames_per_sequence = o.frames_per_sequence;
   d.seed = split_seed(o.seed, split);
-  return d;
+  return with_settings(d, o.settings);
 }
 
 SyntheticColonDatasetOptions synthetic_sequence_options(const SynthWriterOptions& o) {
@@ -132,7 +179,7 @@ SyntheticColonDatasetOptions synthetic_sequence_options(const SynthWriterOptions
   d.frames = o.frames;
   d.frames_per_sequence = o.frames;
   d.seed = mix_seed(o.seed, kSequenceStream);
-  return d;
+  return with_settings(d, o.settings);
 }
 
 SynthWriteReport write_synthetic(const SynthWriterOptions& o,
@@ -176,6 +223,7 @@ SynthWriteReport write_synthetic(const SynthWriterOptions& o,
                 {"frame_rate_hz", o.frame_rate_hz},
                 {"step_mm", opts.path.step_mm},
                 {"seed", o.seed},
+                {"settings", synth_settings_name(o.settings)},
                 {"frames", frames}});
     report.files.push_back("sequence.json");
     return report;
@@ -221,6 +269,7 @@ SynthWriteReport write_synthetic(const SynthWriterOptions& o,
               {"frames_per_sequence", o.frames_per_sequence},
               {"step_mm", o.dataset_step_mm},
               {"seed", o.seed},
+              {"settings", synth_settings_name(o.settings)},
               {"splits", splits}});
   report.files.push_back("manifest.json");
   return report;

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 #include <utility>
@@ -19,6 +20,7 @@
 #include "endoddc/data/random.h"
 #include "endoddc/data/sparse_sampling.h"
 #include "endoddc/eval/depth_panel.h"
+#include "endoddc/eval/rank_correlation.h"
 #include "endoddc/io/config_error.h"
 #include "endoddc/pipeline/device.h"
 #include "endoddc/pipeline/input_error.h"
@@ -134,6 +136,17 @@ Json summary_block(const EvalSummary& s) {
   j["sparse_residual_mm"] = {{"median", s.sparse_residual_median_mm}, {"p90", s.sparse_residual_p90_mm}};
   j["peak_host_memory_mb"] = s.peak_host_memory_mb;
   j["peak_device_memory_mb"] = s.peak_device_memory_mb >= 0 ? Json(s.peak_device_memory_mb) : Json(nullptr);
+  if (s.self_check) {
+    const auto& c = *s.self_check;
+    j["self_check"] = {{"checked_frames", c.checked_frames},
+                       {"model_worse_frames", c.model_worse_frames},
+                       {"truly_worse_frames", c.truly_worse_frames},
+                       {"verdict_agreement", c.verdict_agreement},
+                       {"mae_rank_correlation", c.mae_rank_correlation},
+                       {"fallback_frames", c.fallback_frames}};
+  } else {
+    j["self_check"] = nullptr;
+  }
   Json baselines = Json::object();
   for (const auto& b : s.baselines) {
     Json bj = Json::object();
@@ -276,7 +289,8 @@ const std::vector<std::string>& frames_csv_columns() {
   static const std::vector<std::string> kColumns = [] {
     std::vector<std::string> c{"index", "id", "method"};
     for (const char* k : metric_keys()) c.emplace_back(k);
-    c.insert(c.end(), {"coverage", "latency_ms", "sparse_count"});
+    c.insert(c.end(), {"coverage", "latency_ms", "sparse_count", "self_check_model_mae_mm",
+                       "self_check_nearest_mae_mm", "fallback"});
     return c;
   }();
   return kColumns;
@@ -327,12 +341,52 @@ void write_frames_csv(const std::string& path, const EvalSummary& summary) {
   for (const auto& r : summary.records) {
     text += std::to_string(r.index) + "," + csv_field(r.id) + "," + csv_field(r.method);
     for (double v : r.metrics.as_array()) text += "," + number(v);
-    text += "," + number(r.coverage) + "," + number(r.latency_ms) + "," + std::to_string(r.sparse_count) + "\n";
+    text += "," + number(r.coverage) + "," + number(r.latency_ms) + "," + std::to_string(r.sparse_count);
+    const auto& c = r.self_check;
+    text += c.checked ? "," + number(c.model_mae_mm) + "," + number(c.nearest_mae_mm) + "," + (c.fallback_used ? "1" : "0")
+                      : std::string(",,,");
+    text += "\n";
   }
   write_text_file(path, text);
 }
 
 // --- Evaluator ---------------------------------------------------------------------------------
+
+namespace {
+
+// The self-check's verdicts and estimates against the truth, over the checked frames.
+SelfCheckSummary summarize_self_check(const std::vector<FrameRecord>& records, const std::vector<std::string>& baselines) {
+  SelfCheckSummary summary;
+  const bool has_nearest = std::find(baselines.begin(), baselines.end(), "nearest") != baselines.end();
+  std::map<int64_t, double> nearest_rmse;  // by frame index
+  for (const auto& r : records) {
+    if (r.method == "nearest") nearest_rmse[r.index] = r.metrics.rmse;
+  }
+  std::vector<double> estimated, truth;
+  int64_t agree = 0, truly_worse = 0;
+  for (const auto& r : records) {
+    if (r.method != kModelMethod || !r.self_check.checked) continue;
+    ++summary.checked_frames;
+    if (r.self_check.model_worse) ++summary.model_worse_frames;
+    if (r.self_check.fallback_used) ++summary.fallback_frames;
+    estimated.push_back(r.self_check.model_mae_mm);
+    truth.push_back(r.metrics.mae);
+    if (has_nearest) {
+      // With the fallback the published depth is nearest fill; the truth asked is the network's.
+      const bool worse = r.metrics.rmse > nearest_rmse.at(r.index);
+      truly_worse += worse ? 1 : 0;
+      agree += worse == r.self_check.model_worse ? 1 : 0;
+    }
+  }
+  if (has_nearest) {
+    summary.truly_worse_frames = truly_worse;
+    if (summary.checked_frames > 0) summary.verdict_agreement = static_cast<double>(agree) / summary.checked_frames;
+  }
+  if (estimated.size() >= 2) summary.mae_rank_correlation = spearman_rank_correlation(estimated, truth);
+  return summary;
+}
+
+}  // namespace
 
 Evaluator::Evaluator(pipeline::CompletionPipeline& pipeline, EvaluatorOptions options)
     : pipeline_(pipeline), options_(std::move(options)) {
@@ -411,7 +465,7 @@ EvalSummary Evaluator::run(FrameSource& source) {
 
     FrameRecord model_record{index, frame->id, kModelMethod,
                              compute_depth_metrics(c.depth_mm.to(torch::kCPU, torch::kFloat32), gt_eval),
-                             coverage, c.timings.total_ms, c.sparse_count};
+                             coverage, c.timings.total_ms, c.sparse_count, c.self_check};
     out.records.push_back(model_record);
     for (const auto& name : o.baselines) {
       const auto started = Clock::now();
@@ -467,6 +521,7 @@ EvalSummary Evaluator::run(FrameSource& source) {
   s.sparse_residual_p90_mm = residual_p90_sum / n;
   s.peak_host_memory_mb = pipeline::peak_host_memory_mb();
   s.peak_device_memory_mb = pipeline::device_peak_memory_mb(pipeline_.device());
+  if (pipeline_.options().self_check.enabled) s.self_check = summarize_self_check(s.records, o.baselines);
 
   if (files) {
     if (o.write_csv) {

@@ -18,7 +18,10 @@ ModelOptions read_model_options(const io::TensorFile& file) {
 }
 
 LoadedModel load_model(const std::string& path, const ModelOptions* options_override) {
-  const auto file = io::read_safetensors(path);
+  return load_model(io::read_safetensors(path), options_override);
+}
+
+LoadedModel load_model(const io::TensorFile& file, const ModelOptions* options_override) {
   const ModelOptions options = options_override ? *options_override : read_model_options(file);
   LoadedModel loaded;
   loaded.model = EndoDdc(options);

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "endoddc/common/depth_constants.h"
+#include "endoddc/data/baselines.h"
 #include "endoddc/data/depth_sample.h"
 #include "endoddc/io/config_error.h"
 #include "endoddc/io/options_document.h"
@@ -14,6 +15,7 @@
 #include "endoddc/model/model_weights.h"
 #include "endoddc/pipeline/device.h"
 #include "endoddc/pipeline/projection.h"
+#include "endoddc/pipeline/shipped_model.h"
 
 namespace endoddc::pipeline {
 namespace {
@@ -102,11 +104,36 @@ double nearest_rank(const torch::Tensor& sorted, double q) {
   return sorted[std::clamp<int64_t>(rank, 0, n - 1)].item<double>();
 }
 
+// The network's depth and nearest fill from the kept samples, both against the held-out samples
+// the network sees. Its raw depth is judged, not the range-checked output: a network that puts
+// depth out of range (or NaN, taken as 0) there is wrong there, not excused.
+SelfCheckResult run_self_check(const SelfCheckSplit& split, const torch::Tensor& sparse_mm,
+                               const torch::Tensor& network_depth_mm, const torch::Tensor& supported,
+                               int64_t min_held_out) {
+  SelfCheckResult r;
+  const auto judged = split.held & supported;
+  r.held_out = judged.sum().item<int64_t>();
+  if (r.held_out < min_held_out) return r;
+  r.checked = true;
+  const auto truth = sparse_mm.masked_select(judged);
+  const auto model_error = torch::nan_to_num(network_depth_mm, 0.0, 0.0, 0.0).masked_select(judged) - truth;
+  const auto nearest_error = data::nearest_fill(split.kept_mm).masked_select(judged) - truth;
+  r.model_mae_mm = model_error.abs().mean().item<double>();
+  r.model_rmse_mm = model_error.square().mean().sqrt().item<double>();
+  r.nearest_mae_mm = nearest_error.abs().mean().item<double>();
+  r.nearest_rmse_mm = nearest_error.square().mean().sqrt().item<double>();
+  r.model_worse = r.model_mae_mm > r.nearest_mae_mm;
+  return r;
+}
+
 }  // namespace
 
 void PipelineOptions::validate() const {
   auto fail = [](const std::string& what) { throw io::ConfigError("pipeline option " + what); };
   if (threads < 0) fail("'threads' must be >= 0");
+  if (!model.empty() && !weights.empty()) {
+    fail("'model' (random weights of a preset) and 'weights' (a trained file) exclude each other; set one");
+  }
   for (const auto& [name, side] : {std::pair<const char*, int64_t>{"network_height", network_height},
                                    std::pair<const char*, int64_t>{"network_width", network_width}}) {
     if (side == 0) continue;
@@ -120,6 +147,7 @@ void PipelineOptions::validate() const {
     fail("'min_depth_mm' and 'max_depth_mm' must satisfy 0 <= min < max");
   }
   parse_precision(precision);
+  self_check.validate();
 }
 
 PipelineOptions pipeline_options_from_string(const std::string& document, const std::string& source) {
@@ -140,7 +168,10 @@ CompletionPipeline::CompletionPipeline(const PipelineOptions& options) : options
   device_ = parse_device(options_.device);
   precision_ = parse_precision(options_.precision);
   check_precision_supported(precision_, device_);
-  if (options_.weights.empty()) {
+  if (options_.weights.empty() && options_.model.empty()) {
+    model_ = load_shipped_model().model;
+    model_name_ = kShippedModelName;
+  } else if (options_.weights.empty()) {
     model_ = model::EndoDdc(model::resolve_model_options(options_.model));
     model_name_ = options_.model + " (random weights)";
   } else {
@@ -191,12 +222,21 @@ CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
   const auto rgb = image_to_rgb(input.image, input.channel_order);  // [3,H,W] in [0,1]
   const int64_t height = rgb.size(1), width = rgb.size(2);
   const auto sparse_mm = sparse_to_image(input, height, width);  // [1,H,W]
-  const auto sparse_valid = sparse_mm > kValidDepthThresholdMm;   // [1,H,W]
-  result.sparse_count = sparse_valid.sum().item<int64_t>();
+  result.sparse_count = (sparse_mm > kValidDepthThresholdMm).sum().item<int64_t>();
   if (result.sparse_count == 0) throw InputError("no sparse depth sample in the frame");
+  // The samples the network gets: all, or all but the self-check's held-out ones.
+  const auto& check = options_.self_check;
+  SelfCheckSplit split;
+  if (check.enabled) {
+    split = split_for_self_check(sparse_mm, check.holdout_fraction, check.seed);
+    if (split.held_count < check.min_held_out) split = {};
+  }
+  const auto given_mm = split.held_count > 0 ? split.kept_mm : sparse_mm;
+  const auto given_valid = given_mm > kValidDepthThresholdMm;  // [1,H,W]
+  result.sparse_used = result.sparse_count - split.held_count;
 
   const FrameGeometry geometry(height, width, network_height_, network_width_, options_.fit);
-  const auto network_sparse_mm = geometry.sparse_to_network(sparse_mm);  // [1,h,w]
+  const auto network_sparse_mm = geometry.sparse_to_network(given_mm);  // [1,h,w]
   if (!(network_sparse_mm > kValidDepthThresholdMm).any().item<bool>()) {
     throw InputError("no sparse depth sample lies inside the network's view of the frame");
   }
@@ -224,15 +264,24 @@ CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
   const auto restored = geometry.depth_to_input(network_depth_mm);  // [1,H,W]
   const auto in_range = torch::isfinite(restored.depth_mm) & (restored.depth_mm >= options_.min_depth_mm) &
                         (restored.depth_mm <= options_.max_depth_mm);
-  const auto valid = restored.valid & in_range;  // [1,H,W]
-  result.depth_mm = torch::where(valid, restored.depth_mm, torch::zeros_like(restored.depth_mm))[0].contiguous();
+  auto valid = restored.valid & in_range;  // [1,H,W]
+  auto depth_mm = restored.depth_mm;
+  if (split.held_count > 0) {
+    result.self_check = run_self_check(split, sparse_mm, restored.depth_mm, restored.valid, check.min_held_out);
+    if (result.self_check.model_worse && check.fallback == Fallback::kNearest) {
+      depth_mm = data::nearest_fill(sparse_mm);
+      valid = (depth_mm >= options_.min_depth_mm) & (depth_mm <= options_.max_depth_mm);
+      result.self_check.fallback_used = true;
+    }
+  }
+  result.depth_mm = torch::where(valid, depth_mm, torch::zeros_like(depth_mm))[0].contiguous();
   result.valid = valid[0].contiguous();
   result.supported = restored.valid[0].contiguous();
 
-  const auto checked = sparse_valid & valid;
+  const auto checked = given_valid & valid;
   result.residual.count = checked.sum().item<int64_t>();
   if (result.residual.count > 0) {
-    const auto errors = (restored.depth_mm.masked_select(checked) - sparse_mm.masked_select(checked)).abs();
+    const auto errors = (depth_mm.masked_select(checked) - given_mm.masked_select(checked)).abs();
     const auto sorted = std::get<0>(errors.sort());
     result.residual.median_abs_mm = nearest_rank(sorted, 0.5);
     result.residual.p90_abs_mm = nearest_rank(sorted, 0.9);

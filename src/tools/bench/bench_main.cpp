@@ -9,12 +9,12 @@ int main(int argc, char** argv) {
   endoddc::tools::BenchmarkConfig config;
   bool json = false;
   CLI::App app{"endoddc_bench: per-stage latency of the EndoDDC completion pipeline", "endoddc_bench"};
-  app.add_option("--preset,--model", config.model, "preset name (paper, small, tiny) or model YAML file (random weights)");
+  app.add_option("--preset,--model", config.model, "preset name (paper, small, tiny) or model YAML file (random weights); default: the shipped model");
   app.add_option("--weights", config.weights, "safetensors weights (their options choose the model)");
   app.add_option("--height", config.height, "frame height");
   app.add_option("--width", config.width, "frame width");
-  app.add_option("--network-height", config.network_height, "network input height (0 = the frame's)");
-  app.add_option("--network-width", config.network_width, "network input width (0 = the frame's)");
+  app.add_option("--network-height", config.network_height, "network input height (0 = the model's input size)");
+  app.add_option("--network-width", config.network_width, "network input width (0 = the model's input size)");
   app.add_option("--device", config.device, "cpu | cuda | cuda:N");
   app.add_option("--dtype,--precision", config.precision, "fp32 | bf16 | fp16 (autocast mixed precision)")
       ->check(CLI::IsMember({"fp32", "bf16", "fp16"}));

@@ -47,8 +47,8 @@ BenchmarkResult run_latency_benchmark(const BenchmarkConfig& config) {
   options.device = config.device;
   options.precision = config.precision;
   options.threads = config.threads;
-  options.network_height = config.network_height > 0 ? config.network_height : config.height;
-  options.network_width = config.network_width > 0 ? config.network_width : config.width;
+  options.network_height = config.network_height;  // 0: the model's own input size
+  options.network_width = config.network_width;
   torch::manual_seed(0);  // random weights, when no weights file is given, are the same every run
   pipeline::CompletionPipeline completion(options);
 

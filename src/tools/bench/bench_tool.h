@@ -13,11 +13,11 @@
 namespace endoddc::tools {
 
 struct BenchmarkConfig {
-  std::string model = "small";  ///< preset name or model YAML (random weights), unless `weights` is set
-  std::string weights;          ///< safetensors weights with their options
+  std::string model;    ///< preset name or model YAML (random weights); neither this nor `weights`: the shipped model
+  std::string weights;  ///< safetensors weights with their options
   int64_t height = 256;         ///< camera frame size
   int64_t width = 320;
-  int64_t network_height = 0;   ///< 0 = the frame size (the network runs at exactly height x width)
+  int64_t network_height = 0;   ///< 0 = the model's input size (the pipeline resizes the frame to it)
   int64_t network_width = 0;
   std::string device = "cpu";      ///< cpu | cuda | cuda:N
   std::string precision = "fp32";  ///< fp32 | bf16 | fp16: autocast mixed precision (pipeline/precision.h)

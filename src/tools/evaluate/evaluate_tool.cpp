@@ -47,7 +47,9 @@ std::optional<EvaluateConfig> parse_evaluate_args(int argc, const char* const* a
   app.add_option("--format", c.format, "c3vd | h5 | stereomis")->required();
   app.add_option("--out", c.out_dir, "output folder: summary.json, frames.csv, panels/")->required();
   auto* weights = app.add_option("--weights", c.weights, "safetensors weights (with their model options)");
-  auto* model = app.add_option("--model", c.model, "model preset (paper, small, tiny) or YAML, randomly initialised");
+  auto* model = app.add_option("--model", c.model,
+                               "model preset (paper, small, tiny) or YAML, randomly initialised; with neither "
+                               "--weights nor --model the shipped model runs");
   weights->excludes(model);
   app.add_option("--points", c.points, "sparse points per frame drawn from the GT; 0 = the dataset's own sparse input");
   app.add_option("--sweep", c.sweep, "also evaluate at these point counts, e.g. 50,500,5000,50000")->delimiter(',');
@@ -60,6 +62,11 @@ std::optional<EvaluateConfig> parse_evaluate_args(int argc, const char* const* a
   app.add_option("--baselines", c.baselines, "comma-separated: nearest, ip_basic, or none")->delimiter(',');
   app.add_option("--network-height", c.network_height, "network input height (0 = the model's)");
   app.add_option("--network-width", c.network_width, "network input width (0 = the model's)");
+  app.add_flag("--self-check", c.self_check,
+               "the pipeline's online self-check: hold out a tenth of the sparse points and compare the model with "
+               "nearest fill there; the report says how well that tracks the true error");
+  app.add_option("--fallback", c.fallback, "none | nearest: publish nearest fill when the self-check finds the model worse")
+      ->check(CLI::IsMember({"none", "nearest"}));
   app.add_flag("--quiet", c.quiet, "no progress output");
   try {
     app.parse(argc, argv);
@@ -84,6 +91,7 @@ void validate(const EvaluateConfig& c) {
   if (c.frames < 0) fail("--frames must be >= 0 (0 = all)");
   if (c.threads < 0) fail("--threads must be >= 0");
   if (c.panels < 0) fail("--panels must be >= 0");
+  if (c.fallback != "none" && !c.self_check) fail("--fallback needs --self-check");
   if (c.network_height < 0 || c.network_width < 0 || (c.network_height == 0) != (c.network_width == 0)) {
     fail("--network-height and --network-width must be given together, and positive");
   }
@@ -101,13 +109,15 @@ void validate(const EvaluateConfig& c) {
 
 pipeline::PipelineOptions to_pipeline_options(const EvaluateConfig& c) {
   pipeline::PipelineOptions p;
-  if (!c.weights.empty()) p.weights = c.weights;
-  else if (!c.model.empty()) p.model = c.model;
+  p.weights = c.weights;
+  p.model = c.model;
   p.device = c.device;
   p.precision = c.precision;
   p.threads = c.threads;
   p.network_height = c.network_height;
   p.network_width = c.network_width;
+  p.self_check.enabled = c.self_check;
+  p.self_check.fallback = pipeline::parse_fallback(c.fallback);
   return p;
 }
 
@@ -154,6 +164,16 @@ std::string format_summary(const eval::EvalSummary& s, const std::vector<eval::S
       text += "\n";
     }
   }
+  if (s.self_check) {
+    const auto& c = *s.self_check;
+    std::snprintf(buf, sizeof(buf),
+                  "self-check: %lld frames checked, model worse than nearest fill on %lld (truly: %lld), verdict "
+                  "agreement %.2f, rank correlation of estimated and true MAE %.2f, fallback on %lld\n",
+                  static_cast<long long>(c.checked_frames), static_cast<long long>(c.model_worse_frames),
+                  static_cast<long long>(c.truly_worse_frames), c.verdict_agreement, c.mae_rank_correlation,
+                  static_cast<long long>(c.fallback_frames));
+    text += buf;
+  }
   if (!s.summary_json.empty()) text += "summary: " + s.summary_json + "\n";
   return text;
 }
@@ -165,9 +185,8 @@ eval::SweepResult run_evaluate(const EvaluateConfig& config, std::ostream& out, 
   };
   auto source = factory();  // a bad folder or format fails here, before the model loads
 
-  if (config.weights.empty()) {
-    err << kProgram << ": warning: no --weights: evaluating a randomly initialised '"
-        << to_pipeline_options(config).model << "' model\n";
+  if (!config.model.empty()) {
+    err << kProgram << ": warning: --model: evaluating a randomly initialised '" << config.model << "' model\n";
   }
   pipeline::CompletionPipeline pipeline(to_pipeline_options(config));
 

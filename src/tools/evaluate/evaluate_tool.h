@@ -33,6 +33,8 @@ struct EvaluateConfig {
   int64_t network_height = 0;  ///< --network-height: 0 = the model's input size
   int64_t network_width = 0;   ///< --network-width
   bool quiet = false;          ///< --quiet: no progress on stderr
+  bool self_check = false;     ///< --self-check: the pipeline holds samples out and judges itself
+  std::string fallback = "none";  ///< --fallback: none | nearest (needs --self-check)
 };
 
 /// Parses the command line. Returns nullopt when parsing already decided the exit status, which is

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Writes synthetic colon frames (RGB, exact depth in mm, C3VD-like intrinsics)."};
   SynthWriterOptions o;
   std::string format = "c3vd";
+  std::string settings = "default";
   bool benchmark = false;
   bool quiet = false;
   app.add_option("--out", o.out_dir, "output folder");
@@ -33,12 +34,17 @@ int main(int argc, char** argv) {
   app.add_option("--sequence-step-mm", o.sequence_step_mm, "camera advance between sequence frames (mm)");
   app.add_option("--frame-rate", o.frame_rate_hz, "time stamps of sequence frames (Hz)");
   app.add_option("--sensor-noise", o.render.sensor_noise, "std. dev. of RGB noise on [0,1] values");
+  app.add_option("--settings", settings,
+                 "renderer settings of the scenes: default, randomized (drawn from the training ranges) or a "
+                 "held-out setting outside them (light_placement, exposure_mode, tissue, wall_shape, all)")
+      ->check(CLI::IsMember(synth_settings_names()));
   app.add_flag("--benchmark", benchmark, "render --frames frames in this thread and print frames/s; writes nothing");
   app.add_flag("--quiet", quiet, "no progress output");
   CLI11_PARSE(app, argc, argv);
 
   return endoddc::tools::run_tool("endoddc_synth", [&] {
     o.format = parse_synth_format(format);
+    o.settings = parse_synth_settings(settings);
     std::copy(split.begin(), split.end(), o.split_fractions.begin());
     if (benchmark) {
       const auto b = benchmark_renderer(o, o.frames);

@@ -162,7 +162,7 @@ TEST(EvaluateTool, EvaluatesAC3vdFolderAndPrintsTheSummary) {
   for (const char* text : {"RMSE", "MAE", "REL", "d1", "latency", "nearest", "ip_basic", "2 frames evaluated"}) {
     EXPECT_NE(r.out.find(text), std::string::npos) << text << " missing in\n" << r.out;
   }
-  EXPECT_NE(r.err.find("no --weights"), std::string::npos) << r.err;  // random weights are flagged
+  EXPECT_NE(r.err.find("randomly initialised"), std::string::npos) << r.err;  // random weights are flagged
   const auto j = read_json(summary_path);
   EXPECT_EQ(j.at("frames"), 2);
   EXPECT_EQ(j.at("points"), 300);

@@ -1,0 +1,32 @@
+# The run that produced the shipped default model (models/endoddc_cpu.safetensors), on a 2-core CPU
+# in about two hours:
+#   endoddc_train --config config/train/shipped.yaml --out runs/shipped
+# Randomized synthetic colon scenes (lights, exposure, tissue, wall shape; data/scene_randomization.h)
+# so the model does not learn one renderer setting. 60 scenes of 25 frames each epoch, fresh sparse
+# points and augmentation every epoch, rendered at the network size of config/model/cpu.yaml.
+data:
+  format: synthetic
+  points: 500
+  frames: 1500
+  val_frames: 20
+  seed: 43
+  workers: 0
+  height: 128
+  width: 160
+  randomize: true
+  augment: true
+model: config/model/cpu.yaml
+optimizer:
+  lr: 1.0e-3
+  weight_decay: 0.01
+schedule:
+  warmup_epochs: 1
+  milestones: [2, 3]
+  gamma: 0.5
+epochs: 4
+batch_size: 2
+checkpoint_every_steps: 300
+keep_checkpoints: 2
+seed: 43
+threads: 2
+out_dir: runs/shipped
