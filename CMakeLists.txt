@@ -43,15 +43,19 @@ find_package(CLI11 QUIET)
 find_package(Threads REQUIRED)
 
 # catkin is optional: without it the core, its tools and its tests build with plain CMake.
-find_package(catkin QUIET COMPONENTS message_generation std_msgs)
+set(ENDODDC_ROS_COMPONENTS
+  roscpp nodelet std_msgs sensor_msgs geometry_msgs diagnostic_msgs image_transport message_filters
+  tf2 tf2_ros tf2_sensor_msgs pcl_conversions diagnostic_updater dynamic_reconfigure rosbag)
+find_package(catkin QUIET COMPONENTS message_generation ${ENDODDC_ROS_COMPONENTS})
 if(catkin_FOUND)
   message(STATUS "endoddc: catkin found, building the ROS package")
   add_message_files(FILES CompletionStats.msg)
   generate_messages(DEPENDENCIES std_msgs)
+  generate_dynamic_reconfigure_options(cfg/Endoddc.cfg)
   catkin_package(
     INCLUDE_DIRS include
-    LIBRARIES endoddc_core
-    CATKIN_DEPENDS message_runtime std_msgs)
+    LIBRARIES endoddc_core endoddc_ros
+    CATKIN_DEPENDS message_runtime ${ENDODDC_ROS_COMPONENTS})
 else()
   message(STATUS "endoddc: catkin not found, building the ROS-free core only")
   enable_testing()
@@ -72,6 +76,13 @@ endoddc_core_component(eval      DEPS endoddc_core_pipeline endoddc_core_data en
                                 ${OpenCV_LIBS} INCLUDES ${OpenCV_INCLUDE_DIRS})
 endoddc_core_component(train     DEPS endoddc_core_eval endoddc_core_pipeline endoddc_core_model
                                 endoddc_core_data endoddc_core_io)
+# The shipped default model, linked into the pipeline library (include/endoddc/pipeline/shipped_model.h).
+set(ENDODDC_SHIPPED_MODEL "${PROJECT_SOURCE_DIR}/models/endoddc_cpu.safetensors")
+enable_language(ASM)
+configure_file(cmake/shipped_model.S.in "${CMAKE_CURRENT_BINARY_DIR}/shipped_model.S" @ONLY)
+target_sources(endoddc_core_pipeline PRIVATE "${CMAKE_CURRENT_BINARY_DIR}/shipped_model.S")
+set_source_files_properties("${CMAKE_CURRENT_BINARY_DIR}/shipped_model.S" PROPERTIES
+  OBJECT_DEPENDS "${ENDODDC_SHIPPED_MODEL}")
 foreach(component IN ITEMS model pipeline)
   if(ENDODDC_WITH_CUDA AND TARGET endoddc_core_${component})
     target_compile_definitions(endoddc_core_${component} PRIVATE ENDODDC_WITH_CUDA)
@@ -99,7 +110,39 @@ set(ENDODDC_TOOL_evaluate_DEPS endoddc_core_eval)
 set(ENDODDC_TOOL_train_DEPS endoddc_core_train)
 endoddc_add_tools()
 
+# The ROS wing (DESIGN.md §1): conversions and adapters (endoddc_ros), the nodelet plugin, the
+# standalone node and the bag tools. ROS headers are visible to these targets only.
 if(catkin_FOUND)
+  find_package(PCL REQUIRED COMPONENTS common)
+  file(GLOB endoddc_ros_sources CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/src/ros/*.cpp")
+  add_library(endoddc_ros STATIC ${endoddc_ros_sources})
+  target_include_directories(endoddc_ros PUBLIC "${PROJECT_SOURCE_DIR}/include")
+  target_include_directories(endoddc_ros SYSTEM PUBLIC "${CATKIN_DEVEL_PREFIX}/include" ${catkin_INCLUDE_DIRS}
+                             ${PCL_INCLUDE_DIRS})
+  target_link_libraries(endoddc_ros PUBLIC endoddc_core ${catkin_LIBRARIES} ${PCL_LIBRARIES})
+  endoddc_use_torch(endoddc_ros)
+  add_dependencies(endoddc_ros ${PROJECT_NAME}_generate_messages_cpp ${PROJECT_NAME}_gencfg)
+
+  add_library(endoddc_nodelet SHARED "${PROJECT_SOURCE_DIR}/src/ros/nodelet/depth_completion_nodelet.cpp")
+  target_link_libraries(endoddc_nodelet PRIVATE endoddc_ros)
+  endoddc_use_torch(endoddc_nodelet)
+
+  # ROS mains: src/ros/tools/<name>_main.cpp -> <name>.
+  file(GLOB endoddc_ros_mains CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/src/ros/tools/*_main.cpp")
+  set(ENDODDC_ROS_EXECUTABLES "")
+  foreach(main IN LISTS endoddc_ros_mains)
+    get_filename_component(name "${main}" NAME_WE)
+    string(REGEX REPLACE "_main$" "" name "${name}")
+    add_executable(${name} "${main}")
+    target_link_libraries(${name} PRIVATE endoddc_ros)
+    endoddc_use_torch(${name})
+    set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CATKIN_DEVEL_PREFIX}/lib/${PROJECT_NAME}")
+    list(APPEND ENDODDC_ROS_EXECUTABLES ${name})
+  endforeach()
+
+  install(TARGETS endoddc_nodelet LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+  install(TARGETS ${ENDODDC_ROS_EXECUTABLES} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
   install(DIRECTORY config launch rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 endif()
 

@@ -6,7 +6,8 @@ ENDODDC_APT_PACKAGES=(
   libtorch-dev libopencv-dev libyaml-cpp-dev nlohmann-json3-dev libhdf5-dev libgtest-dev libcli11-dev
   ros-base-dev catkin libnodelet-dev libcv-bridge-dev libimage-transport-dev libmessage-filters-dev
   libtf2-ros-dev libtf2-sensor-msgs-dev libpcl-conversions-dev libpcl-dev libdiagnostic-updater-dev
-  libdynamic-reconfigure-config-init-mutex-dev librosbag-dev python3-rostest libgloo-dev
+  libdynamic-reconfigure-config-init-mutex-dev python3-dynamic-reconfigure librosbag-dev python3-rostest
+  libgloo-dev libnodeletlib-tools libdepth-image-proc-dev python3-torch
 )
 
 endoddc_install_deps() {

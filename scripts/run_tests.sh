@@ -16,7 +16,9 @@ export PATH="/usr/bin:$PATH"
 export ROS_HOME="$build/ros_home"
 mkdir -p "$ROS_HOME"
 
-cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release ${ENDODDC_CMAKE_ARGS:-}
+# Debian's pluginlib (pulled in by nodelet) runs ament's Python helpers: they need the system Python.
+cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 \
+  -DPython3_EXECUTABLE=/usr/bin/python3 ${ENDODDC_CMAKE_ARGS:-}
 cmake --build "$build" -j "$jobs"
 
 # Each test binary is one CTest entry; libtorch's thread pool is kept small on small machines.

@@ -18,16 +18,22 @@ endoddc_use_torch(endoddc_test_support)
 file(GLOB_RECURSE test_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp")
 foreach(source IN LISTS test_sources)
   get_filename_component(name "${source}" NAME_WE)
-  add_executable(${name} "${source}")
   # test/<component>/<unit>_test.cpp links endoddc_core_<component> (and what it depends on).
   file(RELATIVE_PATH rel "${CMAKE_CURRENT_SOURCE_DIR}" "${source}")
   get_filename_component(folder "${rel}" DIRECTORY)
+  # The ROS wing's tests need catkin; rostest nodes are declared below.
+  if(folder MATCHES "^rostest" OR (folder STREQUAL "ros" AND NOT TARGET endoddc_ros))
+    continue()
+  endif()
+  add_executable(${name} "${source}")
   # test/tools/<tool>/*_test.cpp links the tool's library.
   set(tool "")
   if(folder MATCHES "^tools/(.+)$")
     set(tool "${CMAKE_MATCH_1}")
   endif()
-  if(TARGET endoddc_core_${folder})
+  if(folder STREQUAL "ros")
+    set(component endoddc_ros)
+  elseif(TARGET endoddc_core_${folder})
     set(component endoddc_core_${folder})
   elseif(tool AND TARGET endoddc_tool_${tool})
     set(component endoddc_tool_${tool})
@@ -63,3 +69,21 @@ add_test(NAME layering_check_rejects_an_upward_include
       echo 'the check accepted an upward include'; exit 1; fi
     echo \"\$out\" | grep -q 'include/endoddc/diffusion/bad.h: includes endoddc/model/'
     if echo \"\$out\" | grep -q 'fine.cpp'; then echo 'a legal include was reported'; exit 1; fi")
+
+# rostest integration tests (test/rostest/<name>.test + its test node <name>_rostest.cpp): a CTest
+# entry each, judged by rostest's exit status (not by `make run_tests`).
+if(TARGET endoddc_nodelet)
+  file(GLOB rostest_launches CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/rostest/*.test")
+  foreach(launch IN LISTS rostest_launches)
+    get_filename_component(name "${launch}" NAME_WE)
+    set(node ${name}_rostest)
+    add_executable(${node} "${CMAKE_CURRENT_SOURCE_DIR}/rostest/${node}.cpp")
+    target_link_libraries(${node} PRIVATE endoddc_ros endoddc_test_support GTest::gtest)
+    endoddc_use_torch(${node})
+    set_target_properties(${node} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CATKIN_DEVEL_PREFIX}/lib/${PROJECT_NAME}")
+    add_dependencies(${node} endoddc_nodelet)
+    add_test(NAME ${node}
+      COMMAND bash -c "source '${CATKIN_DEVEL_PREFIX}/setup.bash' && export ROS_HOME='${CMAKE_BINARY_DIR}/ros_home' \
+        && rostest --text '${launch}'")
+  endforeach()
+endif()

@@ -1,0 +1,33 @@
+# The nodelet's configuration (include/endoddc_ros/nodelet_options.h; unknown keys are errors).
+# launch/endoddc.launch loads this file; its args `weights` and `device` override the pipeline's.
+pipeline:
+  weights: ""          # a safetensors file from endoddc_train; "" with no model = the shipped model
+  device: cpu          # cpu | cuda | cuda:N
+  precision: fp32      # fp32 | bf16 | fp16 (fp16 needs CUDA)
+  threads: 2           # intra-op threads
+  fit: crop            # crop | pad: how a frame of another aspect ratio meets the network size
+  min_depth_mm: 0.5
+  max_depth_mm: 150
+  self_check:          # hold out a tenth of the sparse points and compare with nearest fill there
+    enabled: true
+    holdout_fraction: 0.1
+    fallback: none     # none | nearest: publish nearest fill when the network is worse
+    warn_after_frames: 5
+sparse_input: image    # image (sparse_depth/image_rect) | points (sparse_points, any frame, via tf2)
+sync:
+  exact: false         # ExactTime instead of ApproximateTime
+  queue_size: 5
+  max_stamp_skew_s: 0.05
+output:                # runtime-safe: also through dynamic_reconfigure
+  depth_mm: false      # also dense_depth/image_rect_mm (16UC1)
+  cloud: true
+  cloud_stride: 2
+  cloud_organized: false
+  clip_min_m: 0.0
+  clip_max_m: 0.25
+diagnostics:
+  warn_latency_ms: 2000
+  warn_drop_ratio: 0.5
+  warn_residual_mm: 2.0
+  stale_after_s: 5.0
+allow_cpu_fallback: false

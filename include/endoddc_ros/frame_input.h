@@ -1,0 +1,46 @@
+// One synchronised frame (colour + CameraInfo + sparse depth) checked and turned into the
+// pipeline's input. What the nodelet's callbacks do, and all they do (no tensor maths in the
+// nodelet): every problem is a ConversionError naming it, so the frame is dropped with a reason.
+#pragma once
+
+#include <optional>
+
+#include <ros/time.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <torch/torch.h>
+
+#include "endoddc/pipeline/completion_pipeline.h"
+#include "endoddc_ros/image_conversions.h"
+
+namespace endoddc_ros {
+
+/// A frame ready for the worker.
+struct FrameInput {
+  endoddc::pipeline::CompletionInput input;
+  ColourImage colour;             ///< for the cloud's colours (shares input.image)
+  std_msgs::Header header;        ///< the colour image's: stamp and optical frame of every output
+  sensor_msgs::CameraInfo info;   ///< republished with the depth
+  ros::WallTime received;         ///< when the callback got it (for the end-to-end latency)
+};
+
+/// Checks applied to every frame.
+struct FrameChecks {
+  double max_stamp_skew_s = 0.05;   ///< |colour stamp - sparse stamp| allowed
+  std::optional<ros::Time> last_stamp;  ///< frames not newer than this are stale (out of order)
+};
+
+/// Colour + CameraInfo, common to both sparse inputs: encodings, sizes, calibration, stamps.
+/// `sparse_stamp` is the sparse message's stamp.
+FrameInput frame_from_colour(const sensor_msgs::Image& colour, const sensor_msgs::CameraInfo& info,
+                             const ros::Time& sparse_stamp, const FrameChecks& checks);
+
+/// A frame with a registered sparse depth image (same size as the colour image).
+FrameInput frame_from_sparse_image(const sensor_msgs::Image& colour, const sensor_msgs::CameraInfo& info,
+                                   const sensor_msgs::Image& sparse, const FrameChecks& checks);
+
+/// A frame with sparse points [N,3] mm already in the camera's optical frame (cloud_conversions.h).
+FrameInput frame_from_sparse_points(const sensor_msgs::Image& colour, const sensor_msgs::CameraInfo& info,
+                                    const ros::Time& cloud_stamp, torch::Tensor points_mm, const FrameChecks& checks);
+
+}  // namespace endoddc_ros

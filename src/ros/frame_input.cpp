@@ -1,0 +1,61 @@
+#include "endoddc_ros/frame_input.h"
+
+#include <cmath>
+#include <string>
+
+#include "endoddc_ros/conversion_error.h"
+
+namespace endoddc_ros {
+namespace {
+
+std::string size_text(uint32_t width, uint32_t height) { return std::to_string(width) + "x" + std::to_string(height); }
+
+}  // namespace
+
+FrameInput frame_from_colour(const sensor_msgs::Image& colour, const sensor_msgs::CameraInfo& info,
+                             const ros::Time& sparse_stamp, const FrameChecks& checks) {
+  if (info.header.stamp.isZero()) throw ConversionError("CameraInfo has a zero stamp; not used");
+  if (colour.header.stamp.isZero()) throw ConversionError("colour image has a zero stamp");
+  if (info.width != colour.width || info.height != colour.height) {
+    throw ConversionError("CameraInfo is " + size_text(info.width, info.height) + " but the colour image is " +
+                          size_text(colour.width, colour.height));
+  }
+  const double skew = std::abs((colour.header.stamp - sparse_stamp).toSec());
+  if (skew > checks.max_stamp_skew_s) {
+    throw ConversionError("colour and sparse depth stamps are " + std::to_string(skew) + " s apart (limit " +
+                          std::to_string(checks.max_stamp_skew_s) + " s)");
+  }
+  if (checks.last_stamp && colour.header.stamp <= *checks.last_stamp) {
+    throw ConversionError("stale frame: stamp " + std::to_string(colour.header.stamp.toSec()) +
+                          " is not newer than the last accepted " + std::to_string(checks.last_stamp->toSec()));
+  }
+  FrameInput frame;
+  frame.colour = colour_from_image(colour);
+  frame.input.image = frame.colour.pixels;
+  frame.input.channel_order = frame.colour.order;
+  frame.input.K = intrinsics_from_camera_info(info);
+  frame.header = colour.header;
+  frame.info = info;
+  frame.received = ros::WallTime::now();
+  return frame;
+}
+
+FrameInput frame_from_sparse_image(const sensor_msgs::Image& colour, const sensor_msgs::CameraInfo& info,
+                                   const sensor_msgs::Image& sparse, const FrameChecks& checks) {
+  if (sparse.width != colour.width || sparse.height != colour.height) {
+    throw ConversionError("sparse depth is " + size_text(sparse.width, sparse.height) + " but the colour image is " +
+                          size_text(colour.width, colour.height) + " (it must be registered to it)");
+  }
+  auto frame = frame_from_colour(colour, info, sparse.header.stamp, checks);
+  frame.input.sparse_depth_mm = sparse_depth_mm_from_image(sparse);
+  return frame;
+}
+
+FrameInput frame_from_sparse_points(const sensor_msgs::Image& colour, const sensor_msgs::CameraInfo& info,
+                                    const ros::Time& cloud_stamp, torch::Tensor points_mm, const FrameChecks& checks) {
+  auto frame = frame_from_colour(colour, info, cloud_stamp, checks);
+  frame.input.sparse_points_mm = std::move(points_mm);
+  return frame;
+}
+
+}  // namespace endoddc_ros

@@ -1,0 +1,328 @@
+// The nodelet under rostest (test/rostest/nodelet.test): synthetic frames in, depth + cloud + stats
+// out with matching stamps, frames and sizes and a bounded error against ground truth; bad frames
+// dropped while good ones are still served; the point-cloud input through a static TF giving the
+// image input's depth; and depth_image_proc's cloud from our depth equal to our own cloud.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <map>
+#include <mutex>
+
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <endoddc/CompletionStats.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <ros/ros.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <sensor_msgs/image_encodings.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+
+#include "endoddc/data/random.h"
+#include "endoddc/data/sparse_sampling.h"
+#include "endoddc/data/synthetic_colon.h"
+#include "endoddc/pipeline/projection.h"
+#include "endoddc_ros/image_conversions.h"
+
+namespace {
+
+namespace enc = sensor_msgs::image_encodings;
+constexpr int64_t kHeight = 256, kWidth = 320;
+constexpr const char* kCameraFrame = "camera_optical_frame";
+constexpr const char* kTofFrame = "tof";
+// The ToF frame: 5 mm right of the camera, turned 90 degrees about the optical axis.
+constexpr double kTofX = 0.005;
+
+struct TestFrame {
+  sensor_msgs::Image colour, sparse;
+  sensor_msgs::CameraInfo info;
+  sensor_msgs::PointCloud2 cloud;  // the sparse samples in the ToF frame
+  torch::Tensor gt_mm, sparse_mm;  // [H,W]
+};
+
+TestFrame make_frame(int index, double stamp_s) {
+  const endoddc::data::SyntheticColon colon(endoddc::data::ColonSceneOptions{}, 77);
+  endoddc::data::ColonRenderOptions render;
+  render.height = kHeight;
+  render.width = kWidth;
+  const auto r = colon.render(colon.path_pose(endoddc::data::CameraPathOptions{}, index), render, 5 + index);
+  TestFrame f;
+  f.gt_mm = torch::from_blob(const_cast<float*>(r.depth_mm.data()), {kHeight, kWidth}, torch::kFloat).clone();
+  endoddc::data::Rng rng(100 + index);
+  f.sparse_mm = endoddc::data::sample_uniform(f.gt_mm.unsqueeze(0), 500, rng)[0];
+  std_msgs::Header header;
+  header.stamp = ros::Time(stamp_s);
+  header.frame_id = kCameraFrame;
+  f.colour.header = header;
+  f.colour.encoding = enc::RGB8;
+  f.colour.height = kHeight;
+  f.colour.width = kWidth;
+  f.colour.step = kWidth * 3;
+  f.colour.data = r.rgb;
+  f.sparse = *endoddc_ros::depth_image_from_mm(f.sparse_mm, f.sparse_mm > 0, header,
+                                               endoddc_ros::DepthEncoding::kMetres32);
+  f.info.header = header;
+  f.info.width = kWidth;
+  f.info.height = kHeight;
+  f.info.distortion_model = "plumb_bob";
+  f.info.D = {0, 0, 0, 0, 0};
+  f.info.K = {r.K.fx, 0, r.K.cx, 0, r.K.fy, r.K.cy, 0, 0, 1};
+  f.info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  f.info.P = {r.K.fx, 0, r.K.cx, 0, 0, r.K.fy, r.K.cy, 0, 0, 0, 1, 0};
+  // The samples as points in the ToF frame: p_cam = Rz(90) p_tof + t, so p_tof = Rz(-90) (p_cam - t).
+  const auto points_mm = endoddc::pipeline::back_project_valid(f.sparse_mm, r.K);
+  f.cloud.header = header;
+  f.cloud.header.frame_id = kTofFrame;
+  sensor_msgs::PointCloud2Modifier modifier(f.cloud);
+  modifier.setPointCloud2FieldsByString(1, "xyz");
+  modifier.resize(points_mm.size(0));
+  sensor_msgs::PointCloud2Iterator<float> x(f.cloud, "x"), y(f.cloud, "y"), z(f.cloud, "z");
+  for (int64_t i = 0; i < points_mm.size(0); ++i, ++x, ++y, ++z) {
+    const double cx = points_mm[i][0].item<double>() / 1000.0 - kTofX, cy = points_mm[i][1].item<double>() / 1000.0;
+    *x = static_cast<float>(cy);
+    *y = static_cast<float>(-cx);
+    *z = static_cast<float>(points_mm[i][2].item<double>() / 1000.0);
+  }
+  return f;
+}
+
+class NodeletHarness {
+ public:
+  NodeletHarness() {
+    colour_ = nh_.advertise<sensor_msgs::Image>("rgb/image_rect_color", 10);
+    info_ = nh_.advertise<sensor_msgs::CameraInfo>("rgb/camera_info", 10);
+    sparse_ = nh_.advertise<sensor_msgs::Image>("sparse_depth/image_rect", 10);
+    cloud_ = nh_.advertise<sensor_msgs::PointCloud2>("sparse_points", 10);
+    keep<sensor_msgs::Image>("dense_depth/image_rect", depth_);
+    keep<sensor_msgs::CameraInfo>("dense_depth/camera_info", depth_info_);
+    keep<sensor_msgs::PointCloud2>("dense_depth/points", dense_cloud_);
+    keep<endoddc::CompletionStats>("endoddc/stats", stats_);
+    keep<sensor_msgs::Image>("points/dense_depth/image_rect", points_depth_);
+    keep<endoddc::CompletionStats>("endoddc_points/stats", points_stats_);
+    keep<sensor_msgs::PointCloud2>("depth_image_proc/points", dip_cloud_);
+    keep<endoddc::CompletionStats>("endoddc_broken/stats", broken_stats_);
+    subscribers_.push_back(nh_.subscribe<diagnostic_msgs::DiagnosticArray>(
+        "/diagnostics", 50, [this](const diagnostic_msgs::DiagnosticArrayConstPtr& m) {
+          std::lock_guard<std::mutex> lock(mutex_);
+          for (const auto& status : m->status) diagnostics_[status.name] = status;
+        }));
+    geometry_msgs::TransformStamped tof;
+    tof.header.stamp = ros::Time::now();
+    tof.header.frame_id = kCameraFrame;
+    tof.child_frame_id = kTofFrame;
+    tof.transform.translation.x = kTofX;
+    tof.transform.rotation.z = std::sqrt(0.5);
+    tof.transform.rotation.w = std::sqrt(0.5);
+    tf_.sendTransform(tof);
+  }
+
+  // Spins until `done` holds or `timeout_s` passes; returns `done()`.
+  bool wait(const std::function<bool()>& done, double timeout_s) {
+    const auto end = ros::WallTime::now() + ros::WallDuration(timeout_s);
+    while (ros::ok() && ros::WallTime::now() < end) {
+      ros::spinOnce();
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (done()) return true;
+      }
+      ros::WallDuration(0.01).sleep();
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    return done();
+  }
+
+  bool connected() {
+    return wait([&] { return colour_.getNumSubscribers() >= 3 && sparse_.getNumSubscribers() >= 2 &&
+                             cloud_.getNumSubscribers() >= 1 && info_.getNumSubscribers() >= 3; }, 90.0);
+  }
+
+  void send(const TestFrame& f, bool with_info = true, bool with_cloud = true) {
+    colour_.publish(f.colour);
+    if (with_info) info_.publish(f.info);
+    sparse_.publish(f.sparse);
+    if (with_cloud) cloud_.publish(f.cloud);
+  }
+
+  template <typename M>
+  using ByStamp = std::map<ros::Time, boost::shared_ptr<const M>>;
+  ByStamp<sensor_msgs::Image> depth_, points_depth_;
+  ByStamp<sensor_msgs::CameraInfo> depth_info_;
+  ByStamp<sensor_msgs::PointCloud2> dense_cloud_, dip_cloud_;
+  ByStamp<endoddc::CompletionStats> stats_, points_stats_, broken_stats_;
+  std::map<std::string, diagnostic_msgs::DiagnosticStatus> diagnostics_;  // latest by name
+  std::mutex mutex_;
+
+ private:
+  template <typename M>
+  void keep(const std::string& topic, ByStamp<M>& into) {
+    subscribers_.push_back(nh_.subscribe<M>(topic, 10, [this, &into](const boost::shared_ptr<const M>& m) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      into[m->header.stamp] = m;
+    }));
+  }
+
+  ros::NodeHandle nh_;
+  ros::Publisher colour_, info_, sparse_, cloud_;
+  std::vector<ros::Subscriber> subscribers_;
+  tf2_ros::StaticTransformBroadcaster tf_;
+};
+
+NodeletHarness* harness = nullptr;
+double next_stamp = 100.0;
+
+// Publishes a good frame and waits for every output of both nodelets and depth_image_proc.
+bool send_and_wait(const TestFrame& f) {
+  harness->send(f);
+  const auto t = f.colour.header.stamp;
+  return harness->wait([&] {
+    return harness->depth_.count(t) && harness->depth_info_.count(t) && harness->dense_cloud_.count(t) &&
+           harness->stats_.count(t) && harness->points_depth_.count(t) && harness->dip_cloud_.count(t);
+  }, 90.0);
+}
+
+std::vector<float> cloud_xyz(const sensor_msgs::PointCloud2& cloud) {
+  std::vector<float> out;
+  sensor_msgs::PointCloud2ConstIterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z");
+  for (size_t i = 0; i < static_cast<size_t>(cloud.width) * cloud.height; ++i, ++x, ++y, ++z) {
+    out.insert(out.end(), {*x, *y, *z});
+  }
+  return out;
+}
+
+TEST(DepthCompletionNodelet, CompletesFramesWithMatchingHeadersAndBoundedError) {
+  ASSERT_TRUE(harness->connected()) << "the nodelets did not subscribe (lazy subscription)";
+  for (int i = 0; i < 3; ++i) {
+    const auto f = make_frame(i, next_stamp += 0.1);
+    ASSERT_TRUE(send_and_wait(f)) << "frame " << i << ": an output is missing";
+    const auto t = f.colour.header.stamp;
+    const auto& depth = *harness->depth_.at(t);
+    EXPECT_EQ(depth.encoding, enc::TYPE_32FC1);
+    EXPECT_EQ(depth.header.frame_id, kCameraFrame);
+    EXPECT_EQ(depth.width, static_cast<uint32_t>(kWidth));
+    EXPECT_EQ(depth.height, static_cast<uint32_t>(kHeight));
+    const auto& info = *harness->depth_info_.at(t);
+    EXPECT_EQ(info.header.frame_id, kCameraFrame);
+    EXPECT_EQ(info.K, f.info.K);
+    const auto& cloud = *harness->dense_cloud_.at(t);
+    EXPECT_EQ(cloud.header.frame_id, kCameraFrame);
+    EXPECT_EQ(cloud.width * cloud.height, static_cast<uint32_t>(kWidth * kHeight));  // organised, stride 1
+    const auto& stats = *harness->stats_.at(t);
+    EXPECT_EQ(stats.sparse_points, 500u);
+    EXPECT_TRUE(stats.self_check_ran);
+    EXPECT_GT(stats.latency_total_ms, 0.0f);
+
+    // Against ground truth: the shipped model at 500 points on a default-setting scene.
+    const auto depth_mm = endoddc_ros::sparse_depth_mm_from_image(depth);
+    const auto judged = (f.gt_mm > 0) & (depth_mm > 0);
+    ASSERT_GT(judged.sum().item<int64_t>(), kHeight * kWidth / 2);
+    const double mae = (depth_mm - f.gt_mm).abs().masked_select(judged).mean().item<double>();
+    std::cout << "frame " << i << ": MAE " << mae << " mm over " << judged.sum().item<int64_t>() << " pixels\n";
+    EXPECT_LT(mae, 2.5);
+
+    // depth_image_proc's cloud from our depth and camera_info equals ours.
+    const auto ours = cloud_xyz(cloud), theirs = cloud_xyz(*harness->dip_cloud_.at(t));
+    ASSERT_EQ(ours.size(), theirs.size());
+    int64_t compared = 0;
+    for (size_t k = 0; k < ours.size(); ++k) {
+      ASSERT_EQ(std::isnan(ours[k]), std::isnan(theirs[k])) << k;
+      if (std::isnan(ours[k])) continue;
+      EXPECT_NEAR(ours[k], theirs[k], 1e-4) << k;
+      ++compared;
+    }
+    EXPECT_GT(compared, kHeight * kWidth);
+
+    // The point-cloud input through the static TF gives the image input's depth.
+    const auto via_points = endoddc_ros::sparse_depth_mm_from_image(*harness->points_depth_.at(t));
+    EXPECT_TRUE(torch::equal(via_points > 0, depth_mm > 0));
+    EXPECT_LT((via_points - depth_mm).abs().max().item<double>(), 0.1);  // 0.1 mm = 1e-4 m
+  }
+}
+
+TEST(DepthCompletionNodelet, BadFramesAreDroppedAndGoodOnesStillServed) {
+  ASSERT_TRUE(harness->connected());
+  auto pause = [] { harness->wait([] { return false; }, 1.0); };
+  const auto rejected_before = harness->stats_.rbegin()->second->frames_rejected;
+  auto points_rejected_before = harness->points_stats_.rbegin()->second->frames_rejected;
+  int bad = 0, good = 0;
+  auto good_frame = [&](int i) {
+    ASSERT_TRUE(send_and_wait(make_frame(i, next_stamp += 0.1))) << "a good frame after bad ones was not served";
+    ++good;
+  };
+  auto bad_frame = [&](const std::function<void(TestFrame&)>& spoil, bool with_info = true) {
+    auto f = make_frame(0, next_stamp += 0.1);
+    spoil(f);
+    harness->send(f, with_info);
+    pause();
+    ++bad;
+  };
+  good_frame(3);
+  bad_frame([](TestFrame& f) { f.colour.encoding = enc::RGBA8; f.colour.step = kWidth * 4;
+                               f.colour.data.resize(kHeight * kWidth * 4); });
+  bad_frame([](TestFrame& f) { f.sparse.width = kWidth / 2; f.sparse.step /= 2; f.sparse.data.resize(f.sparse.data.size() / 2); });
+  bad_frame([](TestFrame& f) {  // a negative depth
+    const float negative = -0.02f;
+    std::memcpy(f.sparse.data.data(), &negative, 4);
+  });
+  bad_frame([](TestFrame& f) {  // all NaN: no sparse sample
+    const float nan = std::nanf("");
+    for (size_t k = 0; k + 4 <= f.sparse.data.size(); k += 4) std::memcpy(f.sparse.data.data() + k, &nan, 4);
+  });
+  bad_frame([](TestFrame& f) { f.info.K.fill(0.0); });  // uncalibrated
+  const int synced_bad = bad;
+  bad_frame([](TestFrame&) {}, /*with_info=*/false);     // no CameraInfo: never a frame
+  bad_frame([](TestFrame& f) { f.cloud.header.frame_id = "nowhere"; });  // a cloud without TF
+  good_frame(4);
+  good_frame(5);
+  const auto& last = *harness->stats_.rbegin()->second;
+  // Every synchronised bad frame was rejected (the one without CameraInfo never synchronised).
+  EXPECT_GE(last.frames_rejected - rejected_before, static_cast<uint64_t>(synced_bad));
+  const auto& points_last = *harness->points_stats_.rbegin()->second;
+  EXPECT_GT(points_last.frames_rejected, points_rejected_before);  // the cloud without TF among them
+  EXPECT_EQ(good, 3);
+}
+
+}  // namespace
+
+// The self-check on the running system: the broken network is flagged in ~stats and, after
+// warn_after_frames (5) frames in a row, as a WARN on /diagnostics; the shipped model is not.
+TEST(DepthCompletionNodelet, TheSelfCheckWarnsAboutABrokenNetworkOnly) {
+  ASSERT_TRUE(harness->connected());
+  for (int i = 0; i < 6; ++i) ASSERT_TRUE(send_and_wait(make_frame(6 + i, next_stamp += 0.1)));
+  ASSERT_TRUE(harness->wait([] { return harness->broken_stats_.size() >= 5; }, 60.0));
+  const auto& broken = *harness->broken_stats_.rbegin()->second;
+  EXPECT_TRUE(broken.self_check_ran);
+  EXPECT_TRUE(broken.self_check_model_worse);
+  EXPECT_GE(broken.self_check_worse_in_a_row, 5u);
+  auto level_of = [](const std::string& node, std::string& message) {
+    for (const auto& [name, status] : harness->diagnostics_) {
+      if (name.find(node + ":") != std::string::npos) {
+        message = status.message;
+        return static_cast<int>(status.level);
+      }
+    }
+    return -1;
+  };
+  std::string message;
+  ASSERT_TRUE(harness->wait([&] { return level_of("endoddc_broken", message) == diagnostic_msgs::DiagnosticStatus::WARN &&
+                                         message.find("self-check") != std::string::npos; }, 10.0))
+      << "broken network's diagnostics: level " << level_of("endoddc_broken", message) << " '" << message << "'";
+  const auto& good = *harness->stats_.rbegin()->second;
+  EXPECT_LT(good.self_check_worse_in_a_row, 5u);
+  std::string good_message;
+  harness->wait([] { return false; }, 1.5);  // one more diagnostics period
+  std::lock_guard<std::mutex> lock(harness->mutex_);
+  level_of("/endoddc", good_message);
+  EXPECT_EQ(good_message.find("self-check"), std::string::npos) << good_message;
+}
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "nodelet_rostest");
+  NodeletHarness h;
+  harness = &h;
+  const int result = RUN_ALL_TESTS();
+  harness = nullptr;
+  return result;
+}
