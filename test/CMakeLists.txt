@@ -82,8 +82,12 @@ if(TARGET endoddc_nodelet)
     endoddc_use_torch(${node})
     set_target_properties(${node} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CATKIN_DEVEL_PREFIX}/lib/${PROJECT_NAME}")
     add_dependencies(${node} endoddc_nodelet)
+    # rostest's own exit status is not enough (a killed run can exit 0): the run must also leave
+    # its result file, and catkin_test_results must find no failure or error in it.
+    set(results "${CMAKE_BINARY_DIR}/rostest_results/${name}")
     add_test(NAME ${node}
       COMMAND bash -c "source '${CATKIN_DEVEL_PREFIX}/setup.bash' && export ROS_HOME='${CMAKE_BINARY_DIR}/ros_home' \
-        && rostest --text '${launch}'")
+        && rm -rf '${results}' && export ROS_TEST_RESULTS_DIR='${results}' && rostest --text '${launch}' \
+        && test -s '${results}/${PROJECT_NAME}/rosunit-${node}.xml' && catkin_test_results '${results}'")
   endforeach()
 endif()

@@ -133,9 +133,17 @@ class NodeletHarness {
     return done();
   }
 
+  // The nodelets share the manager's process, whose subscriptions to a topic share one connection:
+  // a count of 1 per input means they subscribed (lazily, once our subscribers reached them). A
+  // little slack lets every nodelet's subscription complete before the first frame.
   bool connected() {
-    return wait([&] { return colour_.getNumSubscribers() >= 3 && sparse_.getNumSubscribers() >= 2 &&
-                             cloud_.getNumSubscribers() >= 1 && info_.getNumSubscribers() >= 3; }, 90.0);
+    const bool ok = wait([&] { return colour_.getNumSubscribers() >= 1 && sparse_.getNumSubscribers() >= 1 &&
+                                      cloud_.getNumSubscribers() >= 1 && info_.getNumSubscribers() >= 1; }, 90.0);
+    if (ok && !settled_) {
+      wait([] { return false; }, 3.0);
+      settled_ = true;
+    }
+    return ok;
   }
 
   void send(const TestFrame& f, bool with_info = true, bool with_cloud = true) {
@@ -165,6 +173,7 @@ class NodeletHarness {
 
   ros::NodeHandle nh_;
   ros::Publisher colour_, info_, sparse_, cloud_;
+  bool settled_ = false;
   std::vector<ros::Subscriber> subscribers_;
   tf2_ros::StaticTransformBroadcaster tf_;
 };
@@ -219,7 +228,7 @@ TEST(DepthCompletionNodelet, CompletesFramesWithMatchingHeadersAndBoundedError) 
     ASSERT_GT(judged.sum().item<int64_t>(), kHeight * kWidth / 2);
     const double mae = (depth_mm - f.gt_mm).abs().masked_select(judged).mean().item<double>();
     std::cout << "frame " << i << ": MAE " << mae << " mm over " << judged.sum().item<int64_t>() << " pixels\n";
-    EXPECT_LT(mae, 2.5);
+    EXPECT_LT(mae, 1.5);  // nearest fill: about 1.3 mm on such frames; the shipped model about 0.8
 
     // depth_image_proc's cloud from our depth and camera_info equals ours.
     const auto ours = cloud_xyz(cloud), theirs = cloud_xyz(*harness->dip_cloud_.at(t));
