@@ -93,7 +93,7 @@ class DepthCompletionNodelet : public nodelet::Nodelet {
   // Inputs (the synchronisers are declared after the filters they read, so they go first).
   std::mutex subscription_mutex_;
   std::atomic<bool> ready_{false};  ///< onInit finished: connection callbacks may subscribe
-  bool subscribed_ = false;
+  std::atomic<bool> subscribed_{false};  ///< written under subscription_mutex_, read by diagnostics
   image_transport::SubscriberFilter colour_sub_, sparse_image_sub_;
   message_filters::Subscriber<Info> info_sub_;
   message_filters::Subscriber<Cloud> sparse_cloud_sub_;
