@@ -13,6 +13,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(ENDODDC_BUILD_TESTS "Build the unit and parity tests" ON)
 option(ENDODDC_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(ENDODDC_USE_PCH "Precompile the libtorch headers" ON)
+option(ENDODDC_BUILD_ROS "Build the ROS package when catkin is found (OFF: the ROS-free core only)" ON)
 set(ENDODDC_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH
     "Folder with design/, golden/ and reference/ (the parity tests read it)")
 
@@ -45,8 +46,10 @@ find_package(Threads REQUIRED)
 # catkin is optional: without it the core, its tools and its tests build with plain CMake.
 set(ENDODDC_ROS_COMPONENTS
   roscpp nodelet std_msgs sensor_msgs geometry_msgs diagnostic_msgs image_transport message_filters
-  tf2 tf2_ros tf2_sensor_msgs pcl_conversions diagnostic_updater dynamic_reconfigure rosbag)
-find_package(catkin QUIET COMPONENTS message_generation ${ENDODDC_ROS_COMPONENTS})
+  tf2 tf2_ros tf2_msgs tf2_sensor_msgs pcl_conversions diagnostic_updater dynamic_reconfigure rosbag)
+if(ENDODDC_BUILD_ROS)
+  find_package(catkin QUIET COMPONENTS message_generation ${ENDODDC_ROS_COMPONENTS})
+endif()
 if(catkin_FOUND)
   message(STATUS "endoddc: catkin found, building the ROS package")
   add_message_files(FILES CompletionStats.msg)
@@ -119,7 +122,8 @@ if(catkin_FOUND)
   target_include_directories(endoddc_ros PUBLIC "${PROJECT_SOURCE_DIR}/include")
   target_include_directories(endoddc_ros SYSTEM PUBLIC "${CATKIN_DEVEL_PREFIX}/include" ${catkin_INCLUDE_DIRS}
                              ${PCL_INCLUDE_DIRS})
-  target_link_libraries(endoddc_ros PUBLIC endoddc_core ${catkin_LIBRARIES} ${PCL_LIBRARIES})
+  # endoddc_tool_evaluate: the bag evaluator is endoddc_evaluate with another frame source.
+  target_link_libraries(endoddc_ros PUBLIC endoddc_core endoddc_tool_evaluate ${catkin_LIBRARIES} ${PCL_LIBRARIES})
   endoddc_use_torch(endoddc_ros)
   add_dependencies(endoddc_ros ${PROJECT_NAME}_generate_messages_cpp ${PROJECT_NAME}_gencfg)
 

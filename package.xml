@@ -23,6 +23,7 @@
   <depend>message_filters</depend>
   <depend>tf2</depend>
   <depend>tf2_ros</depend>
+  <depend>tf2_msgs</depend>
   <depend>tf2_sensor_msgs</depend>
   <depend>pcl_conversions</depend>
   <depend>diagnostic_updater</depend>

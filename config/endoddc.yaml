@@ -13,6 +13,9 @@ pipeline:
     holdout_fraction: 0.1
     fallback: none     # none | nearest: publish nearest fill when the network is worse
     warn_after_frames: 5
+  sampling:            # the diffusion's DDIM schedule; model = the one the weights were trained with.
+    preset: model      # Others (reference, or steps / spacing / start_step) cost accuracy: README,
+                       # "The diffusion schedule". Also a dynamic_reconfigure knob.
 sparse_input: image    # image (sparse_depth/image_rect) | points (sparse_points, any frame, via tf2)
 sync:
   exact: false         # ExactTime instead of ApproximateTime

@@ -8,7 +8,7 @@
   <arg name="device" default=""/>
   <arg name="sparse_input" default=""/>
   <param name="use_sim_time" value="true"/>
-  <node pkg="rosbag" type="play" name="player" args="--clock --quiet --rate $(arg rate) $(arg bag)" required="true"/>
+  <node pkg="rosbag" type="play" name="player" args="--clock --quiet --delay 1 --rate $(arg rate) $(arg bag)" required="true"/>
   <include file="$(find endoddc)/launch/endoddc.launch">
     <arg name="weights" value="$(arg weights)"/>
     <arg name="device" value="$(arg device)"/>

@@ -7,7 +7,7 @@ ENDODDC_APT_PACKAGES=(
   ros-base-dev catkin libnodelet-dev libcv-bridge-dev libimage-transport-dev libmessage-filters-dev
   libtf2-ros-dev libtf2-sensor-msgs-dev libpcl-conversions-dev libpcl-dev libdiagnostic-updater-dev
   libdynamic-reconfigure-config-init-mutex-dev python3-dynamic-reconfigure librosbag-dev python3-rostest
-  libgloo-dev libnodeletlib-tools libdepth-image-proc-dev python3-torch
+  libgloo-dev libnodeletlib-tools libdepth-image-proc-dev python3-torch python3-rosbag python3-roslaunch
 )
 
 endoddc_install_deps() {

@@ -91,3 +91,12 @@ if(TARGET endoddc_nodelet)
         && test -s '${results}/${PROJECT_NAME}/rosunit-${node}.xml' && catkin_test_results '${results}'")
   endforeach()
 endif()
+
+# The README's first command at a reduced size: a 12-frame bag replayed through the nodelet,
+# recorded, evaluated against its ground truth; fails on a missing output or a lost comparison.
+if(TARGET endoddc_evaluate_bag AND TARGET endoddc_nodelet)
+  add_test(NAME run_demo_reduced
+    COMMAND bash -c "ENDODDC_BUILD_DIR='${CMAKE_BINARY_DIR}' ENDODDC_DEMO_OUT='${CMAKE_BINARY_DIR}/demo_test' \
+      ENDODDC_DEMO_FRAMES=12 '${PROJECT_SOURCE_DIR}/scripts/run_demo.sh' --no-build")
+  set_tests_properties(run_demo_reduced PROPERTIES TIMEOUT 600)
+endif()

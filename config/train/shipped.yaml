@@ -1,5 +1,6 @@
-# The run that produced the shipped default model (models/endoddc_cpu.safetensors), on a 2-core CPU
-# in about two hours:
+# The first stage of the shipped default model (models/endoddc_cpu.safetensors; the second stage,
+# config/train/shipped_fast.yaml, fine-tunes it for a 2-step diffusion), on a 2-core CPU in about
+# 40 minutes:
 #   endoddc_train --config config/train/shipped.yaml --out runs/shipped
 # Randomized synthetic colon scenes (lights, exposure, tissue, wall shape; data/scene_randomization.h)
 # so the model does not learn one renderer setting. 60 scenes of 25 frames each epoch, fresh sparse

@@ -16,6 +16,7 @@ namespace {
 using diffusion::DiffusionCondition;
 using diffusion::DiffusionGrid;
 using diffusion::DiffusionInit;
+using diffusion::TimestepSpacing;
 
 struct TsvRow {
   std::string name;
@@ -182,6 +183,43 @@ TEST(Lrdm, CoarseDepthInitWithAPerfectDenoiserReturnsTheCoarseDepth) {
   const auto mid = from_noise->sample(in.init_depth, in.hidden, torch::zeros({2, 1, grid.height(), grid.width()}), 0);
   const auto range = quantile_range(in.init_depth, 0.02, 0.98, o.quantile_scope);
   EXPECT_TRUE(torch::allclose(mid, ((range.low + range.high) / 2).reshape({2, 1, 1, 1}).expand_as(mid)));
+}
+
+TEST(Lrdm, ALateStartStepKeepsTheCoarseDepthAnEarlyOneDoesNot) {
+  // With trained-looking noise predictions (random here), starting at t = 9 the coarse depth is
+  // 99.9 % of x_T and one DDIM step can only move it by sqrt(1 - a_9) eps; from t = 999 the result
+  // is whatever the UNet makes of almost pure noise.
+  torch::NoGradGuard no_grad;
+  auto o = small_options();
+  o.timestep_spacing = TimestepSpacing::kTrailing;
+  o.sampling_steps = 1;
+  const auto in = make_inputs(1, 16, 20);
+  const auto range = quantile_range(in.init_depth, 0.02, 0.98, o.quantile_scope);
+  const double span = (range.high - range.low).item<double>();
+  torch::manual_seed(4);
+  Lrdm lrdm(o, kHidden);
+  const auto from_top = lrdm->sample(in.init_depth, in.hidden, c10::nullopt, 7);
+  lrdm->set_sampling(1, TimestepSpacing::kTrailing, 9);
+  EXPECT_EQ(lrdm->sampler().timesteps(), (std::vector<int64_t>{9}));
+  EXPECT_EQ(lrdm->options().start_step, 9);
+  const auto from_late = lrdm->sample(in.init_depth, in.hidden, c10::nullopt, 7);
+  const double late_error = (from_late - in.init_depth).abs().max().item<double>();
+  const double top_error = (from_top - in.init_depth).abs().mean().item<double>();
+  EXPECT_LT(late_error, 0.2 * span);
+  EXPECT_GT(top_error, 0.1 * span);
+}
+
+TEST(Lrdm, SetSamplingRejectsABadScheduleAndKeepsTheOldOne) {
+  auto o = small_options();
+  o.init = DiffusionInit::kNoise;
+  Lrdm lrdm(o, kHidden);
+  const auto before = lrdm->sampler().timesteps();
+  EXPECT_THROW(lrdm->set_sampling(2, TimestepSpacing::kTrailing, 500), std::invalid_argument);  // noise init
+  EXPECT_THROW(lrdm->set_sampling(3, TimestepSpacing::kLeading, 0), std::invalid_argument);     // 1000 % 3
+  EXPECT_EQ(lrdm->sampler().timesteps(), before);
+  EXPECT_EQ(lrdm->options().sampling_steps, 4);
+  lrdm->set_sampling(3, TimestepSpacing::kTrailing, 0);
+  EXPECT_EQ(lrdm->sampler().timesteps(), (std::vector<int64_t>{999, 666, 332}));
 }
 
 TEST(Lrdm, NoConditionIgnoresTheHiddenState) {

@@ -73,4 +73,47 @@ TEST(DdimTimesteps, VisitsEverySkipthStepFromTheTop) {
 }
 
 }  // namespace
+TEST(DdimTimesteps, TrailingSpacingStartsAtTheTopOfTheRange) {
+  std::vector<int64_t> expected;
+  for (int64_t t = 999; t >= 0; t -= 50) expected.push_back(t);
+  EXPECT_EQ(ddim_timesteps(1000, 20, TimestepSpacing::kTrailing), expected);
+  EXPECT_EQ(ddim_timesteps(1000, 1, TimestepSpacing::kTrailing), (std::vector<int64_t>{999}));
+  EXPECT_EQ(ddim_timesteps(1000, 2, TimestepSpacing::kTrailing), (std::vector<int64_t>{999, 499}));
+  // Any step count, exactly that many steps (rounded strides): 1000 / 3 = 333.3.
+  EXPECT_EQ(ddim_timesteps(1000, 3, TimestepSpacing::kTrailing), (std::vector<int64_t>{999, 666, 332}));
+  EXPECT_EQ(ddim_timesteps(10, 3, TimestepSpacing::kLeading), ddim_timesteps(10, 3));
+  EXPECT_THROW(ddim_timesteps(10, 11, TimestepSpacing::kTrailing), std::invalid_argument);
+}
+
+TEST(DdimTimesteps, AStartStepBoundsTheSampledRange) {
+  DiffusionOptions o;
+  EXPECT_EQ(ddim_timesteps(o), ddim_timesteps(1000, 20));  // the reference's default
+  o.start_step = 499;
+  o.sampling_steps = 5;
+  o.timestep_spacing = TimestepSpacing::kTrailing;
+  EXPECT_EQ(ddim_timesteps(o), (std::vector<int64_t>{499, 399, 299, 199, 99}));
+  o.timestep_spacing = TimestepSpacing::kLeading;
+  EXPECT_EQ(ddim_timesteps(o), (std::vector<int64_t>{400, 300, 200, 100, 0}));
+}
+
+TEST(DiffusionOptions, ValidatesTheSchedule) {
+  DiffusionOptions o;
+  o.sampling_steps = 3;  // 1000 is no multiple of 3: leading would visit 4 steps
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o.timestep_spacing = TimestepSpacing::kTrailing;
+  EXPECT_NO_THROW(o.validate());
+  o.start_step = 1000;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o.start_step = 2;  // range 3 >= 3 steps
+  EXPECT_NO_THROW(o.validate());
+  o.start_step = 1;  // range 2 < 3 steps
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o.start_step = 500;
+  o.init = DiffusionInit::kNoise;  // pure noise at t = 500 is not a state the sampler can be in
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  EXPECT_EQ(parse_timestep_spacing("trailing"), TimestepSpacing::kTrailing);
+  EXPECT_THROW(parse_timestep_spacing("linspace"), std::invalid_argument);
+}
+
+
 }  // namespace endoddc::diffusion

@@ -241,6 +241,51 @@ TEST(CompletionPipeline, BadConfigurationIsAConfigError) {
   }
 }
 
+TEST(CompletionPipeline, TheSamplingScheduleIsAKnobOverTheSameWeights) {
+  const auto frame = make_frame(64, 96);
+  CompletionPipeline stored(make_model(), options_for(64, 96));
+  const auto stored_out = stored.complete(frame.input);
+  // Spelling out the model's own schedule (tiny: 4 leading steps) is the same computation.
+  auto spelled = options_for(64, 96);
+  spelled.sampling.steps = 4;
+  spelled.sampling.spacing = "leading";
+  spelled.sampling.start_step = 0;
+  CompletionPipeline same(make_model(), spelled);
+  EXPECT_TRUE(torch::equal(same.complete(frame.input).depth_mm, stored_out.depth_mm));
+
+  auto few = options_for(64, 96);
+  few.sampling.steps = 2;
+  few.sampling.spacing = "trailing";
+  CompletionPipeline fast(make_model(), few);
+  EXPECT_EQ(fast.model_options().diffusion.sampling_steps, 2);
+  EXPECT_FALSE(same_schedule(fast.model_options().diffusion, fast.stored_diffusion()));
+  EXPECT_EQ(describe_sampling(fast.model_options()), "2 DDIM steps, trailing spacing, whole schedule");
+  const auto fast_out = fast.complete(frame.input);
+  EXPECT_FALSE(torch::equal(fast_out.depth_mm, stored_out.depth_mm));
+  EXPECT_LT(fast_out.timings.ms(PipelineStage::kDiffusion), 2 * stored_out.timings.ms(PipelineStage::kDiffusion));
+
+  // At run time: reference, then back to the stored schedule, which reproduces the first output.
+  fast.set_sampling(DiffusionSampling{"reference"});
+  EXPECT_EQ(fast.model_options().diffusion.sampling_steps, 20);
+  EXPECT_EQ(fast.model_options().diffusion.timestep_spacing, diffusion::TimestepSpacing::kLeading);
+  fast.set_sampling(DiffusionSampling{});
+  EXPECT_TRUE(same_schedule(fast.model_options().diffusion, fast.stored_diffusion()));
+  EXPECT_TRUE(torch::equal(fast.complete(frame.input).depth_mm, stored_out.depth_mm));
+
+  // A schedule the model rejects changes nothing.
+  DiffusionSampling bad;
+  bad.steps = 3;
+  bad.spacing = "leading";  // 1000 % 3 != 0
+  EXPECT_THROW(fast.set_sampling(bad), io::ConfigError);
+  EXPECT_EQ(fast.model_options().diffusion.sampling_steps, 4);
+  bad = DiffusionSampling{};
+  bad.preset = "quick";
+  EXPECT_THROW(fast.set_sampling(bad), io::ConfigError);
+  EXPECT_THROW(pipeline_options_from_string("sampling: {spacing: linspace}\n", "bad.yaml"), io::ConfigError);
+  const auto parsed = pipeline_options_from_string("sampling: {preset: reference, start_step: 299}\n", "ok.yaml");
+  EXPECT_EQ(resolve_sampling(diffusion::DiffusionOptions{}, parsed.sampling).start_step, 299);
+}
+
 TEST(CompletionPipeline, LoadsWeightsWithTheirOptionsAndKeepsTheTrainersMode) {
   const auto folder = std::filesystem::temp_directory_path() / ("endoddc_pipeline_" + std::to_string(::getpid()));
   std::filesystem::create_directories(folder);

@@ -1,15 +1,21 @@
 // The nodelet under rostest (test/rostest/nodelet.test): synthetic frames in, depth + cloud + stats
 // out with matching stamps, frames and sizes and a bounded error against ground truth; bad frames
 // dropped while good ones are still served; the point-cloud input through a static TF giving the
-// image input's depth; and depth_image_proc's cloud from our depth equal to our own cloud.
+// image input's depth; depth_image_proc's cloud from our depth equal to our own cloud; the
+// diffusion-schedule knob; and a nodelet unloaded while it completes a frame.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <functional>
 #include <map>
 #include <mutex>
+#include <thread>
+#include <atomic>
 
 #include <diagnostic_msgs/DiagnosticArray.h>
+#include <dynamic_reconfigure/Reconfigure.h>
+#include <nodelet/NodeletUnload.h>
+#include <rosgraph_msgs/Log.h>
 #include <endoddc/CompletionStats.h>
 #include <geometry_msgs/TransformStamped.h>
 #include <ros/ros.h>
@@ -324,6 +330,107 @@ TEST(DepthCompletionNodelet, TheSelfCheckWarnsAboutABrokenNetworkOnly) {
   std::lock_guard<std::mutex> lock(harness->mutex_);
   level_of("/endoddc", good_message);
   EXPECT_EQ(good_message.find("self-check"), std::string::npos) << good_message;
+}
+
+// The value a nodelet reports under `key` on /diagnostics ("" before its first report).
+std::string diagnostic_value(const std::string& node, const std::string& key) {
+  for (const auto& [name, status] : harness->diagnostics_) {
+    if (name.find(node + ":") == std::string::npos) continue;
+    for (const auto& kv : status.values) {
+      if (kv.key == key) return kv.value;
+    }
+  }
+  return "";
+}
+
+// dynamic_reconfigure's service with one int parameter; returns the config the server settled on.
+dynamic_reconfigure::Config reconfigure_ints(const std::string& node,
+                                             const std::vector<std::pair<std::string, int>>& values) {
+  dynamic_reconfigure::Reconfigure srv;
+  for (const auto& [name, value] : values) {
+    dynamic_reconfigure::IntParameter p;
+    p.name = name;
+    p.value = value;
+    srv.request.config.ints.push_back(p);
+  }
+  EXPECT_TRUE(ros::service::waitForService(node + "/set_parameters", ros::Duration(10.0)));
+  EXPECT_TRUE(ros::service::call(node + "/set_parameters", srv));
+  return srv.response.config;
+}
+
+int int_of(const dynamic_reconfigure::Config& config, const std::string& name) {
+  for (const auto& p : config.ints) {
+    if (p.name == name) return p.value;
+  }
+  return -999;
+}
+
+// The diffusion schedule is a runtime knob: the next frames use it and /diagnostics says so; a
+// schedule the model cannot take (leading spacing needs steps that divide 1000) is refused and the
+// knob snaps back.
+TEST(DepthCompletionNodelet, TheDiffusionScheduleIsARuntimeKnob) {
+  ASSERT_TRUE(harness->connected());
+  auto config = reconfigure_ints("/endoddc_broken", {{"sampling_steps", 2}, {"start_step", 499}});
+  EXPECT_EQ(int_of(config, "sampling_steps"), 2);
+  ASSERT_TRUE(send_and_wait(make_frame(12, next_stamp += 0.1)));
+  const std::string expected = "2 DDIM steps, leading spacing, from t = 499";
+  EXPECT_TRUE(harness->wait([&] { return diagnostic_value("endoddc_broken", "diffusion") == expected; }, 10.0))
+      << "reported '" << diagnostic_value("endoddc_broken", "diffusion") << "'";
+  config = reconfigure_ints("/endoddc_broken", {{"sampling_steps", 3}, {"start_step", 0}});
+  EXPECT_EQ(int_of(config, "sampling_steps"), 2);  // refused: 1000 % 3 != 0 with leading spacing
+  EXPECT_EQ(int_of(config, "start_step"), 499);
+  ASSERT_TRUE(send_and_wait(make_frame(13, next_stamp += 0.1)));
+  harness->wait([] { return false; }, 1.5);  // one more diagnostics period
+  std::lock_guard<std::mutex> lock(harness->mutex_);
+  EXPECT_EQ(diagnostic_value("endoddc_broken", "diffusion"), expected);
+}
+
+// Unloading a nodelet while its worker completes a frame: the nodelet says it finishes the frame
+// (on /rosout), the manager's service returns, the manager stays up and its other nodelets go on
+// serving.
+TEST(DepthCompletionNodelet, UnloadingWhileAFrameIsInFlightIsClean) {
+  ASSERT_TRUE(harness->connected());
+  std::atomic<bool> in_flight_said{false};
+  ros::NodeHandle nh;
+  const auto rosout = nh.subscribe<rosgraph_msgs::Log>("/rosout", 100, [&](const rosgraph_msgs::LogConstPtr& m) {
+    if (m->msg.find("unloading while a frame is in flight") != std::string::npos) in_flight_said = true;
+  });
+  harness->wait([] { return false; }, 1.0);  // the /rosout connection
+  // Frames back to back from another thread while the unload runs: the broken nodelet is always
+  // busy (a completion takes ~100 ms here, a frame comes every 40 ms).
+  std::atomic<bool> publishing{true};
+  const auto frame = make_frame(14, 0.0);
+  std::thread publisher([&] {
+    double stamp = next_stamp;
+    while (publishing) {
+      auto f = frame;
+      stamp += 0.1;
+      for (auto* h : {&f.colour.header, &f.info.header, &f.sparse.header, &f.cloud.header}) h->stamp = ros::Time(stamp);
+      harness->send(f);
+      std::this_thread::sleep_for(std::chrono::milliseconds(40));
+    }
+  });
+  harness->wait([] { return false; }, 0.5);
+  nodelet::NodeletUnload unload;
+  unload.request.name = "/endoddc_broken";
+  const auto started = ros::WallTime::now();
+  const bool called = ros::service::call("/manager/unload_nodelet", unload);
+  const double unload_s = (ros::WallTime::now() - started).toSec();
+  publishing = false;
+  publisher.join();
+  next_stamp += 100.0;
+  ASSERT_TRUE(called);
+  EXPECT_TRUE(unload.response.success);
+  EXPECT_LT(unload_s, 30.0);
+  EXPECT_TRUE(harness->wait([&] { return in_flight_said.load(); }, 10.0))
+      << "the nodelet did not report a frame in flight at unload";
+  // The other nodelets (and depth_image_proc) in the same manager still complete frames.
+  for (int i = 0; i < 2; ++i) ASSERT_TRUE(send_and_wait(make_frame(17 + i, next_stamp += 0.1)));
+  // It is gone: the manager refuses (its service handler fails the call).
+  nodelet::NodeletUnload again;
+  again.request.name = "/endoddc_broken";
+  const bool called_again = ros::service::call("/manager/unload_nodelet", again);
+  EXPECT_FALSE(called_again && again.response.success);
 }
 
 int main(int argc, char** argv) {

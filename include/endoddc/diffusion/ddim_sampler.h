@@ -15,7 +15,7 @@ namespace endoddc::diffusion {
 /// unet_input is cat([condition, x_t], 1), condition first (the reference's channel order).
 using NoisePredictor = std::function<torch::Tensor(const torch::Tensor&, const torch::Tensor&)>;
 
-/// DDIM over the timesteps of ddim_timesteps(T, sampling_steps): for each (t, t') with t' the next
+/// DDIM over the timesteps of ddim_timesteps(T, sampling_steps) (or a given sequence): for each (t, t') with t' the next
 /// (smaller) timestep and alpha_bar_{-1} = 1,
 ///   eps = predictor(cat([condition, x]), t);  x0 = (x - sqrt(1 - a_t) eps) / sqrt(a_t)  (no clipping)
 ///   c1 = eta sqrt((1 - a_t / a_t') (1 - a_t') / (1 - a_t));  c2 = sqrt(1 - a_t' - c1^2)
@@ -26,6 +26,9 @@ class DdimSampler {
  public:
   /// Throws std::invalid_argument for eta < 0 or sampling_steps outside [1, T].
   DdimSampler(NoiseSchedule schedule, int64_t sampling_steps, double eta);
+  /// Visits `timesteps` (strictly decreasing, within the schedule; the last step lands on x0).
+  /// Throws std::invalid_argument otherwise.
+  DdimSampler(NoiseSchedule schedule, std::vector<int64_t> timesteps, double eta);
 
   /// condition [B, C_cond, H, W] and x_T [B, C_x, H, W], same dtype and device -> x0 [B, C_x, H, W].
   /// `generator` (a CPU generator, see seeded_noise.h) supplies z; it is required when eta > 0 and not

@@ -23,6 +23,12 @@ enum class DiffusionCondition {
   kHidden,  ///< 1x1 projection of the depth-GRU hidden state (the reference)
   kNone,    ///< a zero condition map (the paper's "w/o Depth Grad" ablation)
 };
+/// Which timesteps the DDIM sampler visits (noise_schedule.h, ddim_timesteps).
+enum class TimestepSpacing {
+  kLeading,   ///< the reference: 0, R/S, 2R/S, ... reversed (950 ... 0 for R = 1000, S = 20)
+  kTrailing,  ///< from the top of the range down: R-1, R-1-R/S, ... (999 ... 49), so few steps still
+              ///< start at the noise level the range names
+};
 /// Over which elements the 2%/98% quantiles of the normalisation are taken.
 enum class QuantileScope {
   kSample,  ///< per sample (identical to the reference at B = 1)
@@ -46,6 +52,11 @@ struct DiffusionOptions {
   double beta_end = 2e-2;
   int64_t sampling_steps = 20;
   double eta = 0.0;
+  TimestepSpacing timestep_spacing = TimestepSpacing::kLeading;
+  /// 0: the sampled range is every training timestep (the reference). t in [1, T-1]: the range is
+  /// [0, t], so with init coarse_depth the coarse depth is forward-diffused to (about) t instead of
+  /// the top of the schedule, where at t = 950 it weighs ~1 % against the noise.
+  int64_t start_step = 0;
   DiffusionInit init = DiffusionInit::kCoarseDepth;
   DiffusionGrid grid = DiffusionGrid::kNative;
   DiffusionCondition condition = DiffusionCondition::kHidden;
@@ -56,6 +67,9 @@ struct DiffusionOptions {
   int64_t official_grid_width = 64;
   UnetOptions unet;
 
+  /// The number of timesteps sampling draws from: start_step + 1, or train_timesteps when it is 0.
+  int64_t sampled_range() const { return start_step > 0 ? start_step + 1 : train_timesteps; }
+
   /// Throws std::invalid_argument naming the first inconsistent field ("diffusion.<field> ...").
   void validate() const;
 };
@@ -64,11 +78,13 @@ const char* to_string(DiffusionInit v);
 const char* to_string(DiffusionGrid v);
 const char* to_string(DiffusionCondition v);
 const char* to_string(QuantileScope v);
+const char* to_string(TimestepSpacing v);
 /// Parse the lower-case names printed by to_string; throw std::invalid_argument otherwise.
 DiffusionInit parse_diffusion_init(const std::string& s);
 DiffusionGrid parse_diffusion_grid(const std::string& s);
 DiffusionCondition parse_diffusion_condition(const std::string& s);
 QuantileScope parse_quantile_scope(const std::string& s);
+TimestepSpacing parse_timestep_spacing(const std::string& s);
 
 /// The fields of UnetOptions for io/options_document.h (V = OptionsReader or OptionsWriter).
 template <typename V>
@@ -89,6 +105,8 @@ void visit(V& v, DiffusionOptions& o) {
   v.field("beta_end", o.beta_end);
   v.field("sampling_steps", o.sampling_steps);
   v.field("eta", o.eta);
+  v.enum_field("timestep_spacing", o.timestep_spacing, parse_timestep_spacing);
+  v.field("start_step", o.start_step);
   v.enum_field("init", o.init, parse_diffusion_init);
   v.enum_field("grid", o.grid, parse_diffusion_grid);
   v.enum_field("condition", o.condition, parse_diffusion_condition);

@@ -71,6 +71,11 @@ class LrdmImpl : public torch::nn::Module {
   /// The normalised condition c_n [B, 1, h, w] on the native grid (zeros like init_depth for kNone).
   torch::Tensor condition(const torch::Tensor& init_depth, const torch::Tensor& hidden);
 
+  /// Switches the inference schedule (no parameter changes: the UNet is trained on every timestep).
+  /// Throws std::invalid_argument, leaving the schedule as it was, for a combination that
+  /// DiffusionOptions::validate rejects.
+  void set_sampling(int64_t sampling_steps, diffusion::TimestepSpacing spacing, int64_t start_step);
+
   const diffusion::DiffusionOptions& options() const { return options_; }
   const DdimSampler& sampler() const { return sampler_; }
   DiffusionUnet& unet() { return unet_; }

@@ -6,6 +6,8 @@
 
 #include <torch/torch.h>
 
+#include "endoddc/diffusion/diffusion_options.h"
+
 namespace endoddc::diffusion {
 
 /// The variance schedule beta_t, t = 0..T-1, and the cumulative products alpha_bar_t.
@@ -42,5 +44,15 @@ class NoiseSchedule {
 /// the sequence 0, skip, ..., < T reversed, e.g. 950, 900, ..., 50, 0 for T = 1000, S = 20.
 /// Throws std::invalid_argument unless 1 <= sampling_steps <= train_timesteps.
 std::vector<int64_t> ddim_timesteps(int64_t train_timesteps, int64_t sampling_steps);
+
+/// The timesteps sampling visits in [0, range - 1], largest first:
+///   kLeading:  as ddim_timesteps(range, sampling_steps) (the reference for range = T);
+///   kTrailing: round(range - i * range / S) - 1 for i = 0..S-1, e.g. 999, 949, ..., 49 for range 1000,
+///              S = 20; always exactly S steps, the first at range - 1.
+/// Throws std::invalid_argument unless 1 <= sampling_steps <= range.
+std::vector<int64_t> ddim_timesteps(int64_t range, int64_t sampling_steps, TimestepSpacing spacing);
+
+/// The timesteps of `options` (spacing, steps and start step).
+std::vector<int64_t> ddim_timesteps(const DiffusionOptions& options);
 
 }  // namespace endoddc::diffusion

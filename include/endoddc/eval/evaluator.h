@@ -9,6 +9,9 @@
 //   summary.json    see write_summary_json
 //   panels/NNNN_<id>.png   depth_panel.h panels of the first panel_frames evaluated frames
 //                          (panel_file_name: NNNN = the frame's index in the source)
+//   metrics_over_time.png  RMSE per frame of the model and every baseline over the frames' stamps
+//                          (over the frame index when the source has no stamps)
+//   error_strip.png        the model's error maps of 8 evenly spaced evaluated frames
 #pragma once
 
 #include <array>
@@ -36,6 +39,10 @@ struct EvalFrame {
   torch::Tensor gt_depth_mm;  ///< [H,W] float32 mm on the image's grid, 0 = invalid
   std::string id;             ///< where it came from (file, bag + stamp); used in reports
   double stamp_s = 0;
+  /// A completion recorded elsewhere ([H,W] float32 mm, 0 = invalid; e.g. the nodelet's output in a
+  /// bag): judged in place of running the pipeline, beside baselines on the frame's sparse input.
+  /// Its latency is not known here (0).
+  torch::Tensor recorded_depth_mm;
 };
 
 /// A stream of frames (a dataset here; a bag in the ROS layer). ROS-free.
@@ -47,6 +54,17 @@ class FrameSource {
   virtual std::optional<EvalFrame> next() = 0;
   /// One line for reports, e.g. "c3vd folder /data/test (120 frames)".
   virtual std::string describe() const = 0;
+
+  /// A frame the source itself could not make (a bag frame without ground truth, say).
+  struct Skip {
+    std::string id;
+    std::string reason;
+  };
+  /// Those frames so far; the evaluator lists them among its skipped frames (index -1). Default: none.
+  virtual std::vector<Skip> skips() const { return {}; }
+  /// What produced the frames' recorded_depth_mm (e.g. "recorded /dense_depth/image_rect"), which then
+  /// names the "model" method in reports; empty when the pipeline completes the frames. Default: empty.
+  virtual std::string recorded_name() const { return ""; }
 };
 
 /// Frames of any dataset of data::DepthSample (ImageFolderDataset, H5ListDataset,
@@ -152,6 +170,7 @@ struct FrameRecord {
   double latency_ms = 0.0;  ///< the pipeline's total, or the baseline's wall time
   int64_t sparse_count = 0; ///< valid sparse samples the pipeline used
   pipeline::SelfCheckResult self_check;  ///< the model's row: the pipeline's verdict on the frame
+  double stamp_s = 0.0;     ///< EvalFrame::stamp_s (the plots' time axis)
 };
 
 /// How well the pipeline's self-check (held-out samples) tracked the truth (ground truth) over a
@@ -184,6 +203,7 @@ struct MethodSummary {
 struct EvalSummary {
   std::string source;  ///< FrameSource::describe()
   std::string model;   ///< CompletionPipeline::model_name()
+  std::string sampling;  ///< the diffusion schedule (pipeline::describe_sampling)
   std::string device;
   std::string precision;
   int64_t points = 0;  ///< EvaluatorOptions::points (0 = the source's own sparse input)
@@ -202,6 +222,7 @@ struct EvalSummary {
   std::optional<SelfCheckSummary> self_check;  ///< when the pipeline's self-check is enabled
   std::vector<FrameRecord> records;        ///< per frame: the model, then the baselines
   std::vector<std::string> panel_files;    ///< written panels
+  std::vector<std::string> plot_files;     ///< metrics_over_time.png, error_strip.png (sequence_plots.h)
   std::string frames_csv;                  ///< path written, empty if none
   std::string summary_json;                ///< path written, empty if none
 };
@@ -219,7 +240,7 @@ struct SweepPoint {
 /// peak_host_memory_mb, peak_device_memory_mb (null if not measured), self_check ({checked_frames,
 /// model_worse_frames, truly_worse_frames, verdict_agreement, mae_rank_correlation, fallback_frames}
 /// or null when the pipeline ran none), baselines {<name>: {rmse_mm,
-/// mae_mm, rel, delta1, metrics, latency_ms}}, panels [file names]); with a sweep, "sweep":
+/// mae_mm, rel, delta1, metrics, latency_ms}}, panels [file names], plots [file names]); with a sweep, "sweep":
 /// {"<N>": the same block for each point count}. Throws EvalError if the file cannot be written.
 void write_summary_json(const std::string& path, const EvalSummary& main, const std::vector<SweepPoint>& sweep = {});
 /// Writes frames.csv of `summary.records`. Throws EvalError if the file cannot be written.

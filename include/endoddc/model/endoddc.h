@@ -81,6 +81,9 @@ class EndoDdcImpl : public torch::nn::Module {
                                const ForwardOptions& forward = {});
 
   const ModelOptions& options() const { return options_; }
+  /// Switches the diffusion's inference schedule (diffusion.sampling_steps, timestep_spacing,
+  /// start_step); the weights stay. Throws std::invalid_argument (schedule unchanged) for a bad one.
+  void set_diffusion_sampling(int64_t sampling_steps, diffusion::TimestepSpacing spacing, int64_t start_step);
   /// Calls of forward_train in training mode without an explicit seed so far: the position of the
   /// training noise stream (a checkpoint stores it; set_training_calls restores it).
   uint64_t training_calls() const { return training_calls_; }

@@ -17,6 +17,7 @@
 #include <torch/torch.h>
 
 #include "endoddc/data/intrinsics.h"
+#include "endoddc/pipeline/diffusion_sampling.h"
 #include "endoddc/model/endoddc.h"
 #include "endoddc/pipeline/frame_geometry.h"
 #include "endoddc/pipeline/input_error.h"
@@ -75,6 +76,7 @@ struct PipelineOptions {
   double min_depth_mm = 0.5;    ///< output depth below this is invalid
   double max_depth_mm = 150.0;  ///< output depth above this is invalid
   SelfCheckOptions self_check;  ///< hold out samples to check the network on every frame
+  DiffusionSampling sampling;   ///< the diffusion's DDIM schedule (default: the model's own)
 
   /// Throws io::ConfigError naming the field for an inconsistent value.
   void validate() const;
@@ -95,6 +97,8 @@ void visit(V& v, PipelineOptions& o) {
   v.field("max_depth_mm", o.max_depth_mm);
   auto self_check = v.child("self_check");
   visit(self_check, o.self_check);
+  auto sampling = v.child("sampling");
+  visit(sampling, o.sampling);
 }
 
 /// PipelineOptions from a YAML/JSON document (absent keys keep their defaults), validated.
@@ -116,8 +120,15 @@ class CompletionPipeline {
   /// Thread-compatible: one call at a time per pipeline.
   CompletionResult complete(const CompletionInput& input);
 
+  /// Switches the diffusion schedule for later frames (resolved against the schedule stored with
+  /// the model). Throws io::ConfigError, changing nothing, for one the model rejects. Not
+  /// concurrent with complete().
+  void set_sampling(const DiffusionSampling& sampling);
+
   const PipelineOptions& options() const { return options_; }
   const model::ModelOptions& model_options() const { return model_->options(); }
+  /// The diffusion options stored with the model, before `sampling` was applied.
+  const diffusion::DiffusionOptions& stored_diffusion() const { return stored_diffusion_; }
   int64_t network_height() const { return network_height_; }
   int64_t network_width() const { return network_width_; }
   Precision precision() const { return precision_; }
@@ -133,6 +144,7 @@ class CompletionPipeline {
   Precision precision_ = Precision::kFp32;
   int64_t network_height_ = 0, network_width_ = 0;
   std::string model_name_;
+  diffusion::DiffusionOptions stored_diffusion_;  // the model's own schedule, before `sampling`
 
   void configure();
 };

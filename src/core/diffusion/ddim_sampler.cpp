@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
 #include <utility>
 
 #include "endoddc/diffusion/seeded_noise.h"
@@ -9,10 +10,20 @@
 namespace endoddc::diffusion {
 
 DdimSampler::DdimSampler(NoiseSchedule schedule, int64_t sampling_steps, double eta)
-    : schedule_(std::move(schedule)),
-      timesteps_(ddim_timesteps(schedule_.train_timesteps(), sampling_steps)),
-      eta_(eta) {
+    : DdimSampler(schedule, ddim_timesteps(schedule.train_timesteps(), sampling_steps), eta) {}
+
+DdimSampler::DdimSampler(NoiseSchedule schedule, std::vector<int64_t> timesteps, double eta)
+    : schedule_(std::move(schedule)), timesteps_(std::move(timesteps)), eta_(eta) {
   if (!(eta >= 0.0)) throw std::invalid_argument("DdimSampler: eta must be >= 0");
+  if (timesteps_.empty()) throw std::invalid_argument("DdimSampler: no timesteps to visit");
+  for (size_t i = 0; i < timesteps_.size(); ++i) {
+    const bool inside = timesteps_[i] >= 0 && timesteps_[i] < schedule_.train_timesteps();
+    const bool decreasing = i == 0 || timesteps_[i] < timesteps_[i - 1];
+    if (!inside || !decreasing) {
+      throw std::invalid_argument("DdimSampler: timesteps must decrease strictly within [0, " +
+                                  std::to_string(schedule_.train_timesteps() - 1) + "]");
+    }
+  }
 }
 
 torch::Tensor DdimSampler::sample(const NoisePredictor& predictor, const torch::Tensor& condition,

@@ -26,7 +26,13 @@ void DiffusionOptions::validate() const {
   require(train_timesteps >= 2, "diffusion.train_timesteps must be >= 2");
   require(sampling_steps >= 1 && sampling_steps <= train_timesteps,
           "diffusion.sampling_steps must be in [1, train_timesteps]");
-  require(train_timesteps % sampling_steps == 0, "diffusion.train_timesteps must be a multiple of sampling_steps");
+  require(start_step >= 0 && start_step < train_timesteps, "diffusion.start_step must be in [0, train_timesteps - 1]");
+  require(sampling_steps <= sampled_range(), "diffusion.sampling_steps must not exceed the sampled range "
+                                             "(start_step + 1, or train_timesteps when start_step is 0)");
+  require(timestep_spacing == TimestepSpacing::kTrailing || sampled_range() % sampling_steps == 0,
+          "diffusion.sampling_steps must divide the sampled range for leading spacing (else use trailing)");
+  require(start_step == 0 || init == DiffusionInit::kCoarseDepth,
+          "diffusion.start_step needs init coarse_depth (pure noise belongs at the top of the schedule)");
   require(beta_start > 0 && beta_end < 1 && beta_start < beta_end,
           "diffusion betas must satisfy 0 < beta_start < beta_end < 1");
   require(eta >= 0, "diffusion.eta must be >= 0");
@@ -48,6 +54,7 @@ void DiffusionOptions::validate() const {
 const char* to_string(DiffusionInit v) { return v == DiffusionInit::kCoarseDepth ? "coarse_depth" : "noise"; }
 const char* to_string(DiffusionGrid v) { return v == DiffusionGrid::kNative ? "native" : "official"; }
 const char* to_string(DiffusionCondition v) { return v == DiffusionCondition::kHidden ? "hidden" : "none"; }
+const char* to_string(TimestepSpacing v) { return v == TimestepSpacing::kLeading ? "leading" : "trailing"; }
 const char* to_string(QuantileScope v) { return v == QuantileScope::kSample ? "sample" : "batch"; }
 
 DiffusionInit parse_diffusion_init(const std::string& s) {
@@ -58,6 +65,9 @@ DiffusionGrid parse_diffusion_grid(const std::string& s) {
 }
 DiffusionCondition parse_diffusion_condition(const std::string& s) {
   return parse_enum(s, "diffusion.condition", {DiffusionCondition::kHidden, DiffusionCondition::kNone});
+}
+TimestepSpacing parse_timestep_spacing(const std::string& s) {
+  return parse_enum(s, "diffusion.timestep_spacing", {TimestepSpacing::kLeading, TimestepSpacing::kTrailing});
 }
 QuantileScope parse_quantile_scope(const std::string& s) {
   return parse_enum(s, "quantile_scope", {QuantileScope::kSample, QuantileScope::kBatch});

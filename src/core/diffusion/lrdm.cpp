@@ -19,7 +19,7 @@ int64_t checked_hidden_dim(int64_t hidden_dim) {
 LrdmImpl::LrdmImpl(const diffusion::DiffusionOptions& options, int64_t hidden_dim)
     : options_(options),
       hidden_dim_(checked_hidden_dim(hidden_dim)),
-      sampler_(NoiseSchedule(options.train_timesteps, options.beta_start, options.beta_end), options.sampling_steps,
+      sampler_(NoiseSchedule(options.train_timesteps, options.beta_start, options.beta_end), ddim_timesteps(options),
                options.eta) {
   if (!(options.quantile_low >= 0.0 && options.quantile_low < options.quantile_high && options.quantile_high <= 1.0)) {
     throw std::invalid_argument("Lrdm: quantiles must satisfy 0 <= low < high <= 1");
@@ -28,6 +28,16 @@ LrdmImpl::LrdmImpl(const diffusion::DiffusionOptions& options, int64_t hidden_di
   conv1x1_ = register_module("conv1x1", torch::nn::Conv2d(torch::nn::Conv2dOptions(hidden_dim, 1, 1).bias(true)));
   // Fail at construction, not at the first forward, for an official grid the UNet cannot take.
   (void)unet_grid(1, 1);
+}
+
+void LrdmImpl::set_sampling(int64_t sampling_steps, diffusion::TimestepSpacing spacing, int64_t start_step) {
+  auto changed = options_;
+  changed.sampling_steps = sampling_steps;
+  changed.timestep_spacing = spacing;
+  changed.start_step = start_step;
+  changed.validate();
+  sampler_ = DdimSampler(sampler_.schedule(), ddim_timesteps(changed), changed.eta);
+  options_ = changed;
 }
 
 UnetGrid LrdmImpl::unet_grid(int64_t height, int64_t width) const {

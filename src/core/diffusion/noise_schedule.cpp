@@ -1,5 +1,6 @@
 #include "endoddc/diffusion/noise_schedule.h"
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -63,6 +64,24 @@ std::vector<int64_t> ddim_timesteps(int64_t train_timesteps, int64_t sampling_st
   std::vector<int64_t> sequence;
   for (int64_t t = 0; t < train_timesteps; t += skip) sequence.push_back(t);
   return {sequence.rbegin(), sequence.rend()};
+}
+
+std::vector<int64_t> ddim_timesteps(int64_t range, int64_t sampling_steps, TimestepSpacing spacing) {
+  if (spacing == TimestepSpacing::kLeading) return ddim_timesteps(range, sampling_steps);
+  if (sampling_steps < 1 || sampling_steps > range) {
+    throw std::invalid_argument("ddim_timesteps: sampling_steps must be in [1, " + std::to_string(range) + "], got " +
+                                std::to_string(sampling_steps));
+  }
+  std::vector<int64_t> sequence;
+  const double stride = static_cast<double>(range) / static_cast<double>(sampling_steps);
+  for (int64_t i = 0; i < sampling_steps; ++i) {
+    sequence.push_back(static_cast<int64_t>(std::llround(static_cast<double>(range) - stride * i)) - 1);
+  }
+  return sequence;
+}
+
+std::vector<int64_t> ddim_timesteps(const DiffusionOptions& options) {
+  return ddim_timesteps(options.sampled_range(), options.sampling_steps, options.timestep_spacing);
 }
 
 }  // namespace endoddc::diffusion

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -21,6 +22,7 @@
 #include "endoddc/data/sparse_sampling.h"
 #include "endoddc/eval/depth_panel.h"
 #include "endoddc/eval/rank_correlation.h"
+#include "endoddc/eval/sequence_plots.h"
 #include "endoddc/io/config_error.h"
 #include "endoddc/pipeline/device.h"
 #include "endoddc/pipeline/input_error.h"
@@ -34,6 +36,9 @@ using Json = nlohmann::ordered_json;
 namespace {
 
 constexpr const char* kModelMethod = "model";
+// The error strip: this many frames, each at most this wide.
+constexpr size_t kStripFrames = 8;
+constexpr int64_t kStripTileWidth = 160;
 constexpr size_t kMaxIdChars = 80;
 // ip_basic_fill inverts depth about max_depth_mm, which must exceed every sample (StereoMIS depth
 // reaches 250 mm, beyond the option's C3VD-sized default): keep this margin above the deepest one.
@@ -83,6 +88,29 @@ torch::Tensor sparse_image(const pipeline::CompletionInput& input, int64_t heigh
   return pipeline::project_points(input.sparse_points_mm.to(torch::kCPU, torch::kFloat32), input.K, height, width);
 }
 
+std::string shape_text(const torch::Tensor& t) {
+  std::ostringstream out;
+  out << t.sizes();
+  return out.str();
+}
+
+// A recorded completion as the pipeline would have returned it: valid where positive and finite,
+// the whole frame supported, no timings. Returns why it cannot be used, if so.
+std::optional<std::string> recorded_completion(const EvalFrame& frame, const pipeline::CompletionInput& input,
+                                               const torch::Tensor& gt, pipeline::CompletionResult& out) {
+  const auto depth = frame.recorded_depth_mm.to(torch::kCPU, torch::kFloat32);
+  if (depth.dim() != 2 || depth.sizes() != gt.sizes()) {
+    return "recorded depth " + shape_text(depth) + " does not match the ground truth " + shape_text(gt);
+  }
+  out.valid = torch::isfinite(depth) & (depth > kValidDepthThresholdMm);
+  out.depth_mm = torch::where(out.valid, depth, torch::zeros_like(depth));
+  out.supported = torch::ones_like(out.valid);
+  out.K = input.K;
+  out.sparse_count = (sparse_image(input, gt.size(0), gt.size(1)) > kValidDepthThresholdMm).sum().item<int64_t>();
+  out.sparse_used = out.sparse_count;
+  return std::nullopt;
+}
+
 // The image as the panel takes it: RGB order.
 torch::Tensor panel_rgb(const pipeline::CompletionInput& input) {
   const auto& image = input.image;
@@ -115,6 +143,7 @@ Json summary_block(const EvalSummary& s) {
   Json j = Json::object();
   j["source"] = s.source;
   j["model"] = s.model;
+  j["sampling"] = s.sampling;
   j["device"] = s.device;
   j["precision"] = s.precision;
   j["points"] = s.points;
@@ -158,6 +187,9 @@ Json summary_block(const EvalSummary& s) {
   Json panels = Json::array();
   for (const auto& p : s.panel_files) panels.push_back(fs::path(p).filename().string());
   j["panels"] = panels;
+  Json plots = Json::array();
+  for (const auto& p : s.plot_files) plots.push_back(fs::path(p).filename().string());
+  j["plots"] = plots;
   return j;
 }
 
@@ -393,6 +425,42 @@ Evaluator::Evaluator(pipeline::CompletionPipeline& pipeline, EvaluatorOptions op
   options_.validate();
 }
 
+namespace {
+
+// metrics_over_time.png and error_strip.png of a run (their paths go into s.plot_files).
+void write_sequence_plots(EvalSummary& s, const EvaluatorOptions& o, const std::vector<torch::Tensor>& strip_maps,
+                          const std::vector<std::string>& strip_labels) {
+  bool stamped = false;
+  for (const auto& r : s.records) stamped = stamped || r.stamp_s != 0.0;
+  std::vector<PlotSeries> series;
+  std::vector<std::string> names{kModelMethod};
+  names.insert(names.end(), o.baselines.begin(), o.baselines.end());
+  for (const auto& name : names) {
+    PlotSeries curve{name, {}, {}};
+    for (const auto& r : s.records) {
+      if (r.method != name) continue;
+      curve.x.push_back(stamped ? r.stamp_s : static_cast<double>(r.index));
+      curve.y.push_back(r.metrics.rmse);
+    }
+    series.push_back(std::move(curve));
+  }
+  const auto plot = (fs::path(o.out_dir) / "metrics_over_time.png").string();
+  write_panel_png(plot, render_line_plot(series, "RMSE per frame (mm)", stamped ? "stamp (s)" : "frame", "mm"));
+  s.plot_files.push_back(plot);
+  std::vector<torch::Tensor> maps;
+  std::vector<std::string> labels;
+  for (const auto i : evenly_spaced(strip_maps.size(), kStripFrames)) {
+    maps.push_back(strip_maps[i]);
+    labels.push_back(strip_labels[i]);
+  }
+  if (maps.empty()) return;
+  const auto strip = (fs::path(o.out_dir) / "error_strip.png").string();
+  write_panel_png(strip, render_error_strip(maps, labels));
+  s.plot_files.push_back(strip);
+}
+
+}  // namespace
+
 EvalSummary Evaluator::run(FrameSource& source) {
   torch::NoGradGuard no_grad;
   const auto& o = options_;
@@ -400,6 +468,11 @@ EvalSummary Evaluator::run(FrameSource& source) {
   EvalSummary s;
   s.source = source.describe();
   s.model = pipeline_.model_name();
+  s.sampling = pipeline::describe_sampling(pipeline_.model_options());
+  if (!source.recorded_name().empty()) {
+    s.model = source.recorded_name();
+    s.sampling = "as recorded";
+  }
   s.device = pipeline_.device().str();
   s.precision = pipeline::to_string(pipeline_.precision());
   s.points = o.points;
@@ -413,6 +486,8 @@ EvalSummary Evaluator::run(FrameSource& source) {
   std::array<std::vector<double>, pipeline::kPipelineStageCount> stage_ms;
   double coverage_sum = 0.0, sparse_sum = 0.0, residual_median_sum = 0.0, residual_p90_sum = 0.0;
 
+  std::vector<torch::Tensor> strip_maps;  // per evaluated frame, when files are written
+  std::vector<std::string> strip_labels;
   int64_t index = 0;
   for (auto frame = source.next(); frame; frame = source.next(), ++index) {
     auto skip = [&](std::string reason) {
@@ -440,11 +515,18 @@ EvalSummary Evaluator::run(FrameSource& source) {
     }
 
     FrameOutcome out;
-    try {
-      out.completion = pipeline_.complete(input);
-    } catch (const pipeline::InputError& e) {
-      skip(e.what());
-      continue;
+    if (frame->recorded_depth_mm.defined()) {
+      if (auto problem = recorded_completion(*frame, input, gt, out.completion)) {
+        skip(*problem);
+        continue;
+      }
+    } else {
+      try {
+        out.completion = pipeline_.complete(input);
+      } catch (const pipeline::InputError& e) {
+        skip(e.what());
+        continue;
+      }
     }
     const auto& c = out.completion;
     // Every method is judged on the valid GT the network sees (a crop's cut-off is nobody's
@@ -465,13 +547,14 @@ EvalSummary Evaluator::run(FrameSource& source) {
 
     FrameRecord model_record{index, frame->id, kModelMethod,
                              compute_depth_metrics(c.depth_mm.to(torch::kCPU, torch::kFloat32), gt_eval),
-                             coverage, c.timings.total_ms, c.sparse_count, c.self_check};
+                             coverage, c.timings.total_ms, c.sparse_count, c.self_check, frame->stamp_s};
     out.records.push_back(model_record);
     for (const auto& name : o.baselines) {
       const auto started = Clock::now();
       auto dense = run_baseline(name, out.sparse_hw.unsqueeze(0))[0];
       const double ms = elapsed_ms(started);
-      out.records.push_back({index, frame->id, name, compute_depth_metrics(dense, gt_eval), coverage, ms, c.sparse_count});
+      out.records.push_back({index, frame->id, name, compute_depth_metrics(dense, gt_eval), coverage, ms, c.sparse_count,
+                             {}, frame->stamp_s});
       out.baseline_depth.push_back(std::move(dense));
     }
 
@@ -486,6 +569,14 @@ EvalSummary Evaluator::run(FrameSource& source) {
     residual_p90_sum += c.residual.p90_abs_mm;
     s.records.insert(s.records.end(), out.records.begin(), out.records.end());
     ++s.frames;
+    if (files) {
+      // A small copy of the model's error map for the strip (which frames it shows is known at the end).
+      const int64_t stride = std::max<int64_t>(1, (gt.size(1) + kStripTileWidth - 1) / kStripTileWidth);
+      const auto error = (c.depth_mm.to(torch::kCPU, torch::kFloat32) - gt).abs();
+      const auto shown = torch::where(out.eval_mask, error, torch::full_like(error, std::nan("")));
+      strip_maps.push_back(shown.slice(0, 0, c10::nullopt, stride).slice(1, 0, c10::nullopt, stride).contiguous());
+      strip_labels.push_back("#" + std::to_string(index));
+    }
 
     if (files && static_cast<int64_t>(s.panel_files.size()) < o.panel_frames) {
       DepthPanelInput panel;
@@ -501,8 +592,9 @@ EvalSummary Evaluator::run(FrameSource& source) {
     if (o.progress) o.progress(index, frame->id, true);
   }
 
+  for (const auto& k : source.skips()) s.skipped.push_back({-1, k.id, k.reason});
   if (s.frames == 0) {
-    std::string why = index == 0 ? "the source yielded no frame"
+    std::string why = index == 0 && s.skipped.empty() ? "the source yielded no frame"
                                  : std::to_string(index) + " frames read, all skipped (first: frame " +
                                        std::to_string(s.skipped.front().index) + " '" + s.skipped.front().id +
                                        "': " + s.skipped.front().reason + ")";
@@ -528,6 +620,7 @@ EvalSummary Evaluator::run(FrameSource& source) {
       s.frames_csv = (fs::path(o.out_dir) / "frames.csv").string();
       write_frames_csv(s.frames_csv, s);
     }
+    write_sequence_plots(s, o, strip_maps, strip_labels);
     s.summary_json = (fs::path(o.out_dir) / "summary.json").string();
     write_summary_json(s.summary_json, s);
   }

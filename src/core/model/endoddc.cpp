@@ -40,6 +40,12 @@ EndoDdcImpl::EndoDdcImpl(const ModelOptions& options) : options_(options) {
   lrdm_ = register_module("lrdm", diffusion::Lrdm(options_.diffusion, options_.hidden_dim));
 }
 
+void EndoDdcImpl::set_diffusion_sampling(int64_t sampling_steps, diffusion::TimestepSpacing spacing,
+                                         int64_t start_step) {
+  lrdm_->set_sampling(sampling_steps, spacing, start_step);
+  options_.diffusion = lrdm_->options();
+}
+
 torch::Tensor EndoDdcImpl::to_output_depth(const torch::Tensor& network_depth) const {
   return options_.depth_format == DepthFormat::kExp ? torch::exp(network_depth) : network_depth;
 }

@@ -148,6 +148,7 @@ void PipelineOptions::validate() const {
   }
   parse_precision(precision);
   self_check.validate();
+  sampling.validate();
 }
 
 PipelineOptions pipeline_options_from_string(const std::string& document, const std::string& source) {
@@ -197,7 +198,14 @@ CompletionPipeline::CompletionPipeline(model::EndoDdc model, const PipelineOptio
   configure();
 }
 
+void CompletionPipeline::set_sampling(const DiffusionSampling& sampling) {
+  apply_sampling(model_, stored_diffusion_, sampling);
+  options_.sampling = sampling;
+}
+
 void CompletionPipeline::configure() {
+  stored_diffusion_ = model_->options().diffusion;
+  apply_sampling(model_, stored_diffusion_, options_.sampling);
   if (options_.threads > 0) torch::set_num_threads(static_cast<int>(options_.threads));
   // Weights stay float32: reduced precision is autocast's business (precision.h).
   model_->to(device_, torch::kFloat);

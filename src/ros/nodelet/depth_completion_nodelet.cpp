@@ -25,6 +25,7 @@ constexpr double kWarnThrottleS = 5.0;
 
 DepthCompletionNodelet::~DepthCompletionNodelet() {
   // The worker finishes the frame in flight (publishing is safe until the publishers go), then stops.
+  if (busy_) NODELET_INFO("unloading while a frame is in flight: finishing it first");
   slot_.close();
   if (worker_.joinable()) worker_.join();
 }
@@ -83,9 +84,12 @@ void DepthCompletionNodelet::create_pipeline() {
   pipeline_ = std::make_unique<endoddc::pipeline::CompletionPipeline>(p);
   device_name_ = pipeline_->device().str();
   monitor_.emplace(p.self_check.warn_after_frames);
-  NODELET_INFO("model %s on %s (%s), network %lldx%lld, self-check %s", pipeline_->model_name().c_str(),
+  sampling_text_ = endoddc::pipeline::describe_sampling(pipeline_->model_options());
+  stored_diffusion_ = pipeline_->stored_diffusion();
+  NODELET_INFO("model %s on %s (%s), network %lldx%lld, diffusion %s, self-check %s", pipeline_->model_name().c_str(),
                device_name_.c_str(), p.precision.c_str(), static_cast<long long>(pipeline_->network_width()),
-               static_cast<long long>(pipeline_->network_height()), p.self_check.enabled ? "on" : "off");
+               static_cast<long long>(pipeline_->network_height()), sampling_text_.c_str(),
+               p.self_check.enabled ? "on" : "off");
 }
 
 void DepthCompletionNodelet::onInit() {
@@ -143,7 +147,11 @@ void DepthCompletionNodelet::onInit() {
   initial.cloud_stride = static_cast<int>(output_.cloud_stride);
   initial.clip_min_m = output_.clip_min_m;
   initial.clip_max_m = output_.clip_max_m;
+  initial.sampling_steps = 0;
+  initial.timestep_spacing = "";
+  initial.start_step = -1;
   reconfigure_->updateConfig(initial);
+  applied_knobs_ = initial;
   reconfigure_->setCallback(boost::bind(&DepthCompletionNodelet::on_reconfigure, this, _1, _2));
 
   last_completed_ = rate_window_start_ = ros::WallTime::now();
@@ -252,6 +260,8 @@ void DepthCompletionNodelet::reject(const std::string& why) {
 
 void DepthCompletionNodelet::work() {
   while (auto frame = slot_.take()) {
+    apply_pending_sampling();
+    busy_ = true;
     try {
       const auto result = pipeline_->complete(frame->input);
       publish(*frame, result);
@@ -264,6 +274,7 @@ void DepthCompletionNodelet::work() {
       }
       NODELET_ERROR_THROTTLE(kWarnThrottleS, "completion failed, frame dropped: %s", e.what());
     }
+    busy_ = false;
   }
 }
 
@@ -310,6 +321,30 @@ void DepthCompletionNodelet::publish(const FrameInput& frame, const endoddc::pip
   }
 }
 
+void DepthCompletionNodelet::apply_pending_sampling() {
+  std::optional<endoddc::pipeline::DiffusionSampling> sampling;
+  {
+    std::lock_guard<std::mutex> lock(state_mutex_);
+    sampling.swap(pending_sampling_);
+  }
+  if (!sampling) return;
+  try {
+    pipeline_->set_sampling(*sampling);
+  } catch (const endoddc::io::ConfigError& e) {  // checked in on_reconfigure; kept as a guard
+    NODELET_WARN("reconfigure: %s; keeping the diffusion schedule", e.what());
+    return;
+  }
+  const auto text = endoddc::pipeline::describe_sampling(pipeline_->model_options());
+  if (endoddc::pipeline::same_schedule(pipeline_->model_options().diffusion, pipeline_->stored_diffusion())) {
+    NODELET_INFO("diffusion schedule: %s (the one the model was trained with)", text.c_str());
+  } else {
+    NODELET_WARN("diffusion schedule: %s; the model was trained with another one and loses accuracy under this "
+                 "(README, The diffusion schedule)", text.c_str());
+  }
+  std::lock_guard<std::mutex> lock(state_mutex_);
+  sampling_text_ = text;
+}
+
 // --- diagnostics and reconfiguration ---------------------------------------------------------------
 
 void DepthCompletionNodelet::produce_diagnostics(diagnostic_updater::DiagnosticStatusWrapper& status) {
@@ -348,6 +383,7 @@ void DepthCompletionNodelet::produce_diagnostics(diagnostic_updater::DiagnosticS
   }
   status.add("device", device_name_);
   status.add("model", pipeline_->model_name());
+  status.add("diffusion", sampling_text_);
   status.add("rate_hz", rate_hz_);
   status.add("latency_ms", last_latency_ms_);
   status.add("frames_received", counters_.received);
@@ -376,6 +412,27 @@ void DepthCompletionNodelet::on_reconfigure(endoddc::EndoddcConfig& config, uint
   output_.cloud_stride = config.cloud_stride;
   output_.clip_min_m = config.clip_min_m;
   output_.clip_max_m = config.clip_max_m;
+
+  // The schedule: the knobs on top of the configuration's, checked against the stored schedule here
+  // (a copy, so the worker's pipeline is not read), applied by the worker before its next frame.
+  auto sampling = options_.pipeline.sampling;
+  if (config.sampling_steps > 0) sampling.steps = config.sampling_steps;
+  if (!config.timestep_spacing.empty()) sampling.spacing = config.timestep_spacing;
+  if (config.start_step >= 0) sampling.start_step = config.start_step;
+  try {
+    endoddc::pipeline::resolve_sampling(stored_diffusion_, sampling).validate();
+  } catch (const std::exception& e) {
+    NODELET_WARN("reconfigure: diffusion schedule rejected (%s); keeping the current one", e.what());
+    config.sampling_steps = applied_knobs_.sampling_steps;
+    config.timestep_spacing = applied_knobs_.timestep_spacing;
+    config.start_step = applied_knobs_.start_step;
+    return;
+  }
+  const bool changed = config.sampling_steps != applied_knobs_.sampling_steps ||
+                       config.timestep_spacing != applied_knobs_.timestep_spacing ||
+                       config.start_step != applied_knobs_.start_step;
+  applied_knobs_ = config;
+  if (changed) pending_sampling_ = sampling;
 }
 
 }  // namespace endoddc_ros

@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "bench/bench_tool.h"
+#include "common/sampling_flags.h"
 #include "common/tool_main.h"
 
 int main(int argc, char** argv) {
@@ -22,6 +23,7 @@ int main(int argc, char** argv) {
   app.add_option("--warmup", config.warmup, "warm-up iterations");
   app.add_option("--threads", config.threads, "intra-op threads (0 = libtorch default)");
   app.add_option("--sparse-points", config.sparse_points, "valid sparse samples per frame");
+  endoddc::tools::add_sampling_flags(app, config.sampling);
   app.add_flag("--json", json, "print JSON instead of a table");
   CLI11_PARSE(app, argc, argv);
   return endoddc::tools::run_tool("endoddc_bench", [&] {

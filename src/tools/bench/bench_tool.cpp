@@ -49,6 +49,7 @@ BenchmarkResult run_latency_benchmark(const BenchmarkConfig& config) {
   options.threads = config.threads;
   options.network_height = config.network_height;  // 0: the model's own input size
   options.network_width = config.network_width;
+  options.sampling = config.sampling;
   torch::manual_seed(0);  // random weights, when no weights file is given, are the same every run
   pipeline::CompletionPipeline completion(options);
 
@@ -56,6 +57,7 @@ BenchmarkResult run_latency_benchmark(const BenchmarkConfig& config) {
   result.config = config;
   result.model_name = completion.model_name();
   result.device_name = completion.device().str();
+  result.sampling = pipeline::describe_sampling(completion.model_options());
   const auto frame = synthetic_frame(config.height, config.width, config.sparse_points);
 
   pipeline::reset_device_peak_memory(completion.device());  // the weights stay counted
@@ -80,6 +82,7 @@ std::string benchmark_to_json(const BenchmarkResult& r) {
   j["height"] = r.config.height;
   j["width"] = r.config.width;
   j["device"] = r.device_name;
+  j["sampling"] = r.sampling;
   j["precision"] = r.config.precision;
   j["iters"] = r.config.iters;
   j["warmup"] = r.config.warmup;
@@ -103,6 +106,7 @@ std::string benchmark_to_text(const BenchmarkResult& r) {
   out << "endoddc_bench: " << r.model_name << ", frame " << r.config.height << "x" << r.config.width << ", "
       << r.device_name << ", " << r.config.precision << ", " << torch::get_num_threads() << " threads, "
       << r.config.iters << " iterations after " << r.config.warmup << " warm-up\n";
+  out << "  diffusion: " << r.sampling << "\n";
   out << std::fixed << std::setprecision(2);
   out << "  stage         median ms      p90 ms\n";
   for (std::size_t s = 0; s < pipeline::kPipelineStageCount; ++s) {

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "endoddc/eval/latency_stats.h"
+#include "endoddc/pipeline/diffusion_sampling.h"
 #include "endoddc/pipeline/stage_timer.h"
 
 namespace endoddc::tools {
@@ -25,12 +26,14 @@ struct BenchmarkConfig {
   int64_t iters = 10;
   int64_t threads = 0;  ///< intra-op threads; 0 keeps libtorch's default
   int64_t sparse_points = 500;
+  pipeline::DiffusionSampling sampling;  ///< the diffusion schedule (default: the model's)
 };
 
 struct BenchmarkResult {
   BenchmarkConfig config;
   std::string model_name;
   std::string device_name;
+  std::string sampling;  ///< the diffusion schedule that ran (describe_sampling)
   std::array<eval::LatencyStats, pipeline::kPipelineStageCount> stages;
   eval::LatencyStats total;
   double peak_host_memory_mb = 0;     ///< peak resident set size of the process

@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/sampling_flags.h"
 #include "common/tool_main.h"
 #include "endoddc/io/config_error.h"
 
@@ -24,34 +25,28 @@ std::string format_row(const std::string& name, const eval::DepthMetrics& m, con
   return buf;
 }
 
-void report_skipped(const eval::EvalSummary& s, const std::string& what, std::ostream& err) {
+void report_skipped(const eval::EvalSummary& s, const std::string& program, const std::string& what,
+                    std::ostream& err) {
   for (size_t i = 0; i < s.skipped.size() && i < kMaxSkipLines; ++i) {
     const auto& k = s.skipped[i];
-    err << kProgram << ": warning: " << what << "skipped frame " << k.index << " '" << k.id << "': " << k.reason << "\n";
+    err << program << ": warning: " << what << "skipped frame " << k.index << " '" << k.id << "': " << k.reason << "\n";
   }
   if (s.skipped.size() > kMaxSkipLines) {
-    err << kProgram << ": warning: " << what << (s.skipped.size() - kMaxSkipLines)
+    err << program << ": warning: " << what << (s.skipped.size() - kMaxSkipLines)
         << " more frames skipped (see summary.json)\n";
   }
 }
 
 }  // namespace
 
-std::optional<EvaluateConfig> parse_evaluate_args(int argc, const char* const* argv, std::ostream& out,
-                                                  std::ostream& err, int& exit_code) {
-  EvaluateConfig c;
-  CLI::App app{"endoddc_evaluate: depth-completion metrics (NETWORK.md 12.5), latency and memory of the pipeline on a "
-               "dataset's test frames, beside the nearest and IP-Basic baselines"};
-  app.add_option("--data", c.data_dir, "dataset folder (its test/ split if it has one), or an h5 split file")
-      ->required();
-  app.add_option("--format", c.format, "c3vd | h5 | stereomis")->required();
-  app.add_option("--out", c.out_dir, "output folder: summary.json, frames.csv, panels/")->required();
+void add_evaluation_flags(CLI::App& app, EvaluateConfig& c) {
+  app.add_option("--out", c.out_dir, "output folder: summary.json, frames.csv, panels/, plots")->required();
   auto* weights = app.add_option("--weights", c.weights, "safetensors weights (with their model options)");
   auto* model = app.add_option("--model", c.model,
                                "model preset (paper, small, tiny) or YAML, randomly initialised; with neither "
                                "--weights nor --model the shipped model runs");
   weights->excludes(model);
-  app.add_option("--points", c.points, "sparse points per frame drawn from the GT; 0 = the dataset's own sparse input");
+  app.add_option("--points", c.points, "sparse points per frame drawn from the GT; 0 = the source's own sparse input");
   app.add_option("--sweep", c.sweep, "also evaluate at these point counts, e.g. 50,500,5000,50000")->delimiter(',');
   app.add_option("--frames", c.frames, "evaluate at most N frames (0 = all)");
   app.add_option("--device", c.device, "cpu | cuda | cuda:N");
@@ -67,20 +62,38 @@ std::optional<EvaluateConfig> parse_evaluate_args(int argc, const char* const* a
                "nearest fill there; the report says how well that tracks the true error");
   app.add_option("--fallback", c.fallback, "none | nearest: publish nearest fill when the self-check finds the model worse")
       ->check(CLI::IsMember({"none", "nearest"}));
+  add_sampling_flags(app, c.sampling);
   app.add_flag("--quiet", c.quiet, "no progress output");
+}
+
+bool parse_command_line(CLI::App& app, const std::string& program, int argc, const char* const* argv,
+                        std::ostream& out, std::ostream& err, int& exit_code) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
     exit_code = app.exit(e, out, err);
-    return std::nullopt;
+    return false;
   } catch (const CLI::CallForAllHelp& e) {
     exit_code = app.exit(e, out, err);
-    return std::nullopt;
+    return false;
   } catch (const CLI::ParseError& e) {
-    err << kProgram << ": error: " << e.what() << " (see --help)\n";
+    err << program << ": error: " << e.what() << " (see --help)\n";
     exit_code = e.get_exit_code() != 0 ? e.get_exit_code() : 1;
-    return std::nullopt;
+    return false;
   }
+  return true;
+}
+
+std::optional<EvaluateConfig> parse_evaluate_args(int argc, const char* const* argv, std::ostream& out,
+                                                  std::ostream& err, int& exit_code) {
+  EvaluateConfig c;
+  CLI::App app{"endoddc_evaluate: depth-completion metrics (NETWORK.md 12.5), latency and memory of the pipeline on a "
+               "dataset's test frames, beside the nearest and IP-Basic baselines"};
+  app.add_option("--data", c.data_dir, "dataset folder (its test/ split if it has one), or an h5 split file")
+      ->required();
+  app.add_option("--format", c.format, "c3vd | h5 | stereomis")->required();
+  add_evaluation_flags(app, c);
+  if (!parse_command_line(app, kProgram, argc, argv, out, err, exit_code)) return std::nullopt;
   if (c.baselines.size() == 1 && c.baselines.front() == "none") c.baselines.clear();
   return c;
 }
@@ -118,6 +131,7 @@ pipeline::PipelineOptions to_pipeline_options(const EvaluateConfig& c) {
   p.network_width = c.network_width;
   p.self_check.enabled = c.self_check;
   p.self_check.fallback = pipeline::parse_fallback(c.fallback);
+  p.sampling = c.sampling;
   return p;
 }
 
@@ -183,10 +197,16 @@ eval::SweepResult run_evaluate(const EvaluateConfig& config, std::ostream& out, 
   const eval::FrameSourceFactory factory = [&config] {
     return eval::make_dataset_source(config.data_dir, config.format, config.frames);
   };
-  auto source = factory();  // a bad folder or format fails here, before the model loads
+  return run_evaluation(config, factory, kProgram, out, err);
+}
+
+eval::SweepResult run_evaluation(const EvaluateConfig& config, const eval::FrameSourceFactory& factory,
+                                 const std::string& program, std::ostream& out, std::ostream& err) {
+  validate(config);
+  auto source = factory();  // a bad folder, format or bag fails here, before the model loads
 
   if (!config.model.empty()) {
-    err << kProgram << ": warning: --model: evaluating a randomly initialised '" << config.model << "' model\n";
+    err << program << ": warning: --model: evaluating a randomly initialised '" << config.model << "' model\n";
   }
   pipeline::CompletionPipeline pipeline(to_pipeline_options(config));
 
@@ -236,9 +256,9 @@ eval::SweepResult run_evaluate(const EvaluateConfig& config, std::ostream& out, 
     end_progress();
   }
 
-  report_skipped(result.main, "", err);
+  report_skipped(result.main, program, "", err);
   for (const auto& p : result.sweep) {
-    if (p.points != config.points) report_skipped(p.summary, std::to_string(p.points) + " points: ", err);
+    if (p.points != config.points) report_skipped(p.summary, program, std::to_string(p.points) + " points: ", err);
   }
   out << format_summary(result.main, result.sweep);
   return result;

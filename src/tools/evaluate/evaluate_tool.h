@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "endoddc/eval/evaluator.h"
 #include "endoddc/pipeline/completion_pipeline.h"
 
@@ -35,7 +37,17 @@ struct EvaluateConfig {
   bool quiet = false;          ///< --quiet: no progress on stderr
   bool self_check = false;     ///< --self-check: the pipeline holds samples out and judges itself
   std::string fallback = "none";  ///< --fallback: none | nearest (needs --self-check)
+  pipeline::DiffusionSampling sampling;  ///< --sampling, --sampling-steps, --timestep-spacing, --start-step
 };
+
+/// The flags every evaluation tool shares (all but where the frames come from): --out, --weights,
+/// --model, --points, --sweep, --frames, --device, --precision, --threads, --seed, --panels,
+/// --baselines, --network-height/width, --self-check, --fallback, the sampling flags, --quiet.
+void add_evaluation_flags(CLI::App& app, EvaluateConfig& config);
+/// app.parse with the tools' conventions: --help on `out` (exit 0), a bad command line as one line
+/// "<program>: error: ..." on `err`. Returns false when parsing decided the exit status.
+bool parse_command_line(CLI::App& app, const std::string& program, int argc, const char* const* argv,
+                        std::ostream& out, std::ostream& err, int& exit_code);
 
 /// Parses the command line. Returns nullopt when parsing already decided the exit status, which is
 /// then stored in `exit_code`: --help (printed on `out`, 0) or a bad command line (one line on
@@ -58,6 +70,11 @@ std::string format_summary(const eval::EvalSummary& main, const std::vector<eval
 /// skipped frames on `err`. Throws what the pieces throw (eval::EvalError when no frame was
 /// evaluated, data::DataError, io::ConfigError, ...).
 eval::SweepResult run_evaluate(const EvaluateConfig& config, std::ostream& out, std::ostream& err);
+
+/// run_evaluate's body for any frame source (the bag evaluator's too): the source opens first, then
+/// the pipeline loads, the frames (and the sweep) are evaluated, and the summary is printed.
+eval::SweepResult run_evaluation(const EvaluateConfig& config, const eval::FrameSourceFactory& factory,
+                                 const std::string& program, std::ostream& out, std::ostream& err);
 
 /// The whole tool: parse, then run_evaluate under run_tool. Returns the exit status.
 int evaluate_main(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
