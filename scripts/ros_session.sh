@@ -9,8 +9,13 @@ ros_session_pids=()
 ros_session_start() {
   local build="$1"
   export PATH="/usr/bin:$PATH"
+  # catkin's setup scripts read unset variables: not under `set -u`.
+  local nounset=0
+  [[ $- == *u* ]] && nounset=1
+  set +u
   # shellcheck disable=SC1091
   source "$build/devel/setup.bash"
+  [ "$nounset" = 1 ] && set -u
   export ROS_HOME="${ROS_HOME:-$build/ros_home}"
   mkdir -p "$ROS_HOME"
   local port

@@ -45,8 +45,11 @@ echo "== 2/4 replaying it through the nodelet at $rate x (launch/replay.launch, 
 source "$root/scripts/ros_session.sh"
 ros_session_start "$build"
 rosparam set use_sim_time true
-ros_session_spawn rosbag record -q -O "$out/outputs.bag" /dense_depth/image_rect /dense_depth/camera_info \
-  /dense_depth/points /endoddc/stats __name:=demo_recorder
+# rosbag's C++ recorder itself (Debian's `rosbag record` wrapper prints a traceback on SIGINT).
+recorder=/usr/lib/rosbag/record
+[ -x "$recorder" ] || recorder="rosbag record"
+ros_session_spawn $recorder -q -O "$out/outputs.bag" /dense_depth/image_rect /dense_depth/camera_info \
+  /dense_depth/points /endoddc/stats __name:=demo_recorder >"$out/record.log" 2>&1
 recorder_pid=$ros_session_last_pid
 replay_started=$(date +%s%N)
 roslaunch --wait endoddc replay.launch bag:="$out/demo.bag" rate:="$rate" rviz:="$rviz" >"$out/replay.log" 2>&1 || {

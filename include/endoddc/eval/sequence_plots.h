@@ -25,7 +25,8 @@ torch::Tensor render_line_plot(const std::vector<PlotSeries>& series, const std:
                                const std::string& x_label, const std::string& y_label, int64_t width = 900,
                                int64_t height = 340);
 
-/// Error maps [h,w] float mm (NaN = not evaluated) side by side, each under its label, coloured
+/// Error maps [h,w] float mm (NaN = not evaluated) side by side, each under its label (the colour
+/// range in a footer), coloured
 /// with colorize_error over one [0, max_error_mm] (0 = the 95th percentile of all finite values)
 /// and, when wider than max_width, scaled down as one. Returns [H', W', 3] uint8 RGB. Throws
 /// c10::Error for no maps, maps of different sizes, or labels of another count.

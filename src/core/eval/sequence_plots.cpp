@@ -131,7 +131,8 @@ torch::Tensor render_error_strip(const std::vector<torch::Tensor>& error_maps_mm
     max_error_mm = finite.numel() > 0 ? std::max(0.01, torch::quantile(finite, 0.95).item<double>()) : 1.0;
   }
   const int64_t label_h = std::max<int64_t>(14, w / 12);
-  cv::Mat strip(static_cast<int>(h + label_h), static_cast<int>(w * static_cast<int64_t>(maps.size())), CV_8UC3,
+  // Labels above the tiles, the colour range in a footer below them.
+  cv::Mat strip(static_cast<int>(h + 2 * label_h), static_cast<int>(w * static_cast<int64_t>(maps.size())), CV_8UC3,
                 cv::Scalar::all(0));
   for (size_t k = 0; k < maps.size(); ++k) {
     const auto colour = colorize_error(torch::nan_to_num(maps[k], 0.0), torch::isfinite(maps[k]), max_error_mm);
@@ -141,9 +142,9 @@ torch::Tensor render_error_strip(const std::vector<torch::Tensor>& error_maps_mm
     cv::putText(strip, labels[k], {static_cast<int>(k * w) + 3, static_cast<int>(label_h) - 4}, kFont, scale,
                 cv::Scalar::all(255), 1, cv::LINE_AA);
   }
-  const std::string range = "error 0 - " + number(max_error_mm) + " mm";
-  cv::putText(strip, range, {strip.cols - static_cast<int>(range.size()) * 8 - 4, static_cast<int>(label_h) - 4}, kFont,
-              0.4, cv::Scalar::all(255), 1, cv::LINE_AA);
+  const std::string range = "|model - ground truth|, colour range 0 - " + number(max_error_mm) + " mm (black: not evaluated)";
+  cv::putText(strip, range, {3, static_cast<int>(h + 2 * label_h) - 4}, kFont, std::max(0.3, 0.55 * label_h / 22.0),
+              cv::Scalar::all(255), 1, cv::LINE_AA);
   if (strip.cols > max_width) {
     const double f = static_cast<double>(max_width) / strip.cols;
     cv::Mat small;
