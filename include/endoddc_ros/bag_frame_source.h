@@ -75,6 +75,8 @@ class BagFrameSource : public endoddc::eval::FrameSource {
  private:
   struct Reader;
   bool open_next_bag();
+  /// Turns the oldest waiting colour images of the open bag into frames (ready_) or skips.
+  void settle(bool at_end, const ros::Time& bag_now);
   void skip(const std::string& id, const std::string& reason, int64_t BagSkipCounts::*counter);
 
   BagSourceOptions options_;

@@ -23,6 +23,7 @@
 #include <sensor_msgs/PointCloud2.h>
 #include <torch/torch.h>
 
+#include "endoddc/data/synthetic_colon_dataset.h"
 #include "endoddc/data/synthetic_writer.h"
 #include "endoddc_ros/bag_topics.h"
 #include "endoddc_ros/image_conversions.h"
@@ -52,6 +53,14 @@ SyntheticFrameMessages frame_messages(const torch::Tensor& rgb, const torch::Ten
                                       const torch::Tensor& gt_mm, const endoddc::data::Intrinsics& K,
                                       const ros::Time& stamp, const TofMount& mount, DepthEncoding sparse_encoding,
                                       DepthEncoding gt_encoding);
+
+/// Frame `index` of a rendered sequence as messages stamped `stamp`, its `points` samples drawn as
+/// the evaluator draws them (Rng(mix_seed(sparse_seed, index)), EvaluatorOptions): evaluating the
+/// messages' own samples equals evaluating the sequence with --points and that seed.
+SyntheticFrameMessages sequence_frame_messages(const endoddc::data::SyntheticColonDataset& sequence, int64_t index,
+                                               int64_t points, uint64_t sparse_seed, const ros::Time& stamp,
+                                               const TofMount& mount, DepthEncoding sparse_encoding,
+                                               DepthEncoding gt_encoding);
 
 struct SyntheticBagOptions {
   std::string out_file;

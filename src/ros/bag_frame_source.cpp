@@ -178,92 +178,94 @@ bool BagFrameSource::open_next_bag() {
   return false;
 }
 
-std::optional<endoddc::eval::EvalFrame> BagFrameSource::next() {
+// Settles the oldest waiting colour images: a frame once every partner is there, a skip once
+// the bag has moved past the window (or ended) without one.
+void BagFrameSource::settle(bool at_end, const ros::Time& bag_now) {
   const auto& t = options_.topics;
   const double tolerance = options_.time_tolerance_s;
   auto& r = reader_;
-  // Settles the oldest waiting colour images: a frame once every partner is there, a skip once
-  // the bag has moved past the window (or ended) without one.
-  auto resolve = [&](bool at_end, const ros::Time& bag_now) {
-    while (!r->pending.empty()) {
-      const auto p = r->pending.front();
-      const auto stamp = p.colour->header.stamp;
-      const auto info = nearest(r->infos, stamp, tolerance);
-      const auto gt = nearest(r->ground_truths, stamp, tolerance);
-      sensor_msgs::ImageConstPtr sparse_image;
-      sensor_msgs::PointCloud2ConstPtr cloud;
-      if (r->sparse_is_cloud) {
-        cloud = nearest(r->clouds, stamp, tolerance);
-      } else {
-        sparse_image = nearest(r->sparse_images, stamp, tolerance);
-      }
-      const bool complete = info && gt && (sparse_image || cloud);
-      if (!complete && !at_end && (bag_now - p.bag_time).toSec() < options_.window_s) return;
-      r->pending.pop_front();
-      const std::string id = r->name + "@" + stamp_text(stamp);
-      if (!gt) {
-        skip(id, "no ground truth on " + t.ground_truth + " within " + std::to_string(tolerance) + " s",
-             &BagSkipCounts::no_ground_truth);
-        continue;
-      }
-      if (!sparse_image && !cloud) {
-        skip(id, "no sparse depth on " + t.sparse_image + " within " + std::to_string(tolerance) + " s",
-             &BagSkipCounts::no_sparse);
-        continue;
-      }
-      if (!info) {
-        skip(id, "no CameraInfo on " + t.camera_info + " within " + std::to_string(tolerance) + " s",
-             &BagSkipCounts::no_camera_info);
-        continue;
-      }
-      try {
-        FrameChecks checks;
-        checks.max_stamp_skew_s = tolerance;
-        FrameInput frame;
-        if (cloud) {
-          geometry_msgs::TransformStamped camera_from_cloud;
-          try {
-            camera_from_cloud = r->tf->lookupTransform(p.colour->header.frame_id, cloud->header.frame_id, stamp);
-          } catch (const tf2::TransformException& e) {
-            throw ConversionError("no transform from '" + cloud->header.frame_id + "' to '" +
-                                  p.colour->header.frame_id + "' in the bag: " + e.what());
-          }
-          frame = frame_from_sparse_points(*p.colour, *info, cloud->header.stamp,
-                                           points_mm_from_cloud(*cloud, camera_from_cloud), checks);
-        } else {
-          frame = frame_from_sparse_image(*p.colour, *info, *sparse_image, checks);
-        }
-        auto gt_mm = sparse_depth_mm_from_image(*gt) * options_.gt_scale;
-        if (gt_mm.size(0) != p.colour->height || gt_mm.size(1) != p.colour->width) {
-          throw ConversionError("ground truth is " + std::to_string(gt_mm.size(1)) + "x" + std::to_string(gt_mm.size(0)) +
-                                ", the colour image " + std::to_string(p.colour->width) + "x" +
-                                std::to_string(p.colour->height));
-        }
-        endoddc::eval::EvalFrame e;
-        if (!options_.recorded_bags.empty()) {
-          const auto recorded = recorded_.find(stamp);
-          if (recorded == recorded_.end()) {
-            skip(id, "no recorded completion on " + options_.recorded_topic, &BagSkipCounts::no_recorded);
-            continue;
-          }
-          e.recorded_depth_mm = sparse_depth_mm_from_image(*recorded->second);
-        }
-        e.input = std::move(frame.input);
-        e.gt_depth_mm = gt_mm;
-        e.id = id;
-        e.stamp_s = stamp.toSec();
-        ready_.push_back(std::move(e));
-      } catch (const std::exception& e) {
-        skip(id, e.what(), &BagSkipCounts::unusable);
-      }
+  while (!r->pending.empty()) {
+    const auto p = r->pending.front();
+    const auto stamp = p.colour->header.stamp;
+    const auto info = nearest(r->infos, stamp, tolerance);
+    const auto gt = nearest(r->ground_truths, stamp, tolerance);
+    sensor_msgs::ImageConstPtr sparse_image;
+    sensor_msgs::PointCloud2ConstPtr cloud;
+    if (r->sparse_is_cloud) {
+      cloud = nearest(r->clouds, stamp, tolerance);
+    } else {
+      sparse_image = nearest(r->sparse_images, stamp, tolerance);
     }
-  };
+    const bool complete = info && gt && (sparse_image || cloud);
+    if (!complete && !at_end && (bag_now - p.bag_time).toSec() < options_.window_s) return;
+    r->pending.pop_front();
+    const std::string id = r->name + "@" + stamp_text(stamp);
+    if (!gt) {
+      skip(id, "no ground truth on " + t.ground_truth + " within " + std::to_string(tolerance) + " s",
+           &BagSkipCounts::no_ground_truth);
+      continue;
+    }
+    if (!sparse_image && !cloud) {
+      skip(id, "no sparse depth on " + t.sparse_image + " within " + std::to_string(tolerance) + " s",
+           &BagSkipCounts::no_sparse);
+      continue;
+    }
+    if (!info) {
+      skip(id, "no CameraInfo on " + t.camera_info + " within " + std::to_string(tolerance) + " s",
+           &BagSkipCounts::no_camera_info);
+      continue;
+    }
+    try {
+      FrameChecks checks;
+      checks.max_stamp_skew_s = tolerance;
+      FrameInput frame;
+      if (cloud) {
+        geometry_msgs::TransformStamped camera_from_cloud;
+        try {
+          camera_from_cloud = r->tf->lookupTransform(p.colour->header.frame_id, cloud->header.frame_id, stamp);
+        } catch (const tf2::TransformException& e) {
+          throw ConversionError("no transform from '" + cloud->header.frame_id + "' to '" +
+                                p.colour->header.frame_id + "' in the bag: " + e.what());
+        }
+        frame = frame_from_sparse_points(*p.colour, *info, cloud->header.stamp,
+                                         points_mm_from_cloud(*cloud, camera_from_cloud), checks);
+      } else {
+        frame = frame_from_sparse_image(*p.colour, *info, *sparse_image, checks);
+      }
+      auto gt_mm = sparse_depth_mm_from_image(*gt) * options_.gt_scale;
+      if (gt_mm.size(0) != p.colour->height || gt_mm.size(1) != p.colour->width) {
+        throw ConversionError("ground truth is " + std::to_string(gt_mm.size(1)) + "x" + std::to_string(gt_mm.size(0)) +
+                              ", the colour image " + std::to_string(p.colour->width) + "x" +
+                              std::to_string(p.colour->height));
+      }
+      endoddc::eval::EvalFrame e;
+      if (!options_.recorded_bags.empty()) {
+        const auto recorded = recorded_.find(stamp);
+        if (recorded == recorded_.end()) {
+          skip(id, "no recorded completion on " + options_.recorded_topic, &BagSkipCounts::no_recorded);
+          continue;
+        }
+        e.recorded_depth_mm = sparse_depth_mm_from_image(*recorded->second);
+      }
+      e.input = std::move(frame.input);
+      e.gt_depth_mm = gt_mm;
+      e.id = id;
+      e.stamp_s = stamp.toSec();
+      ready_.push_back(std::move(e));
+    } catch (const std::exception& e) {
+      skip(id, e.what(), &BagSkipCounts::unusable);
+    }
+  }
+}
 
+std::optional<endoddc::eval::EvalFrame> BagFrameSource::next() {
+  const auto& t = options_.topics;
+  auto& r = reader_;
   while (ready_.empty()) {
     if (options_.max_frames > 0 && yielded_ >= options_.max_frames) return std::nullopt;
     if (!r && !open_next_bag()) return std::nullopt;
     if (r->it == r->end) {
-      resolve(/*at_end=*/true, ros::Time());
+      settle(/*at_end=*/true, ros::Time());
       r.reset();
       continue;
     }
@@ -284,7 +286,7 @@ std::optional<endoddc::eval::EvalFrame> BagFrameSource::next() {
     }
     const auto bag_now = m.getTime();
     ++r->it;
-    resolve(/*at_end=*/false, bag_now);
+    settle(/*at_end=*/false, bag_now);
   }
   if (options_.max_frames > 0 && yielded_ >= options_.max_frames) return std::nullopt;
   auto frame = std::move(ready_.front());

@@ -11,8 +11,6 @@
 #include <nlohmann/json.hpp>
 #include <ros/ros.h>
 
-#include "endoddc/data/random.h"
-#include "endoddc/data/sparse_sampling.h"
 #include "endoddc/data/synthetic_colon_dataset.h"
 #include "endoddc/eval/latency_stats.h"
 #include "endoddc_ros/bag_topics.h"
@@ -44,13 +42,8 @@ std::vector<SyntheticFrameMessages> render_frames(const LoadTestOptions& o) {
   const endoddc::data::SyntheticColonDataset dataset(endoddc::data::synthetic_sequence_options(sequence));
   std::vector<SyntheticFrameMessages> frames;
   for (int64_t i = 0; i < kDistinctFrames; ++i) {
-    const auto f = dataset.render(static_cast<size_t>(i));
-    const auto rgb = torch::from_blob(const_cast<uint8_t*>(f.rgb.data()), {f.height, f.width, 3}, torch::kUInt8);
-    const auto gt = torch::from_blob(const_cast<float*>(f.depth_mm.data()), {f.height, f.width}, torch::kFloat).clone();
-    endoddc::data::Rng rng(static_cast<uint64_t>(i));
-    const auto sparse = endoddc::data::sample_uniform(gt.unsqueeze(0), o.points, rng)[0];
-    frames.push_back(frame_messages(rgb, sparse, gt, f.K, ros::Time(1.0), TofMount{}, DepthEncoding::kMetres32,
-                                    DepthEncoding::kMetres32));
+    frames.push_back(sequence_frame_messages(dataset, i, o.points, /*sparse_seed=*/0, ros::Time(1.0), TofMount{},
+                                             DepthEncoding::kMetres32, DepthEncoding::kMetres32));
   }
   return frames;
 }

@@ -79,6 +79,21 @@ SyntheticFrameMessages frame_messages(const torch::Tensor& rgb, const torch::Ten
   return m;
 }
 
+SyntheticFrameMessages sequence_frame_messages(const endoddc::data::SyntheticColonDataset& sequence, int64_t index,
+                                               int64_t points, uint64_t sparse_seed, const ros::Time& stamp,
+                                               const TofMount& mount, DepthEncoding sparse_encoding,
+                                               DepthEncoding gt_encoding) {
+  namespace data = endoddc::data;
+  const auto frame = sequence.render(static_cast<size_t>(index));
+  const auto rgb = torch::from_blob(const_cast<uint8_t*>(frame.rgb.data()), {frame.height, frame.width, 3},
+                                    torch::kUInt8);
+  const auto gt = torch::from_blob(const_cast<float*>(frame.depth_mm.data()), {frame.height, frame.width},
+                                   torch::kFloat).clone();
+  data::Rng rng(data::mix_seed(sparse_seed, static_cast<uint64_t>(index)));
+  const auto sparse = data::sample_uniform(gt.unsqueeze(0), points, rng)[0];
+  return frame_messages(rgb, sparse, gt, frame.K, stamp, mount, sparse_encoding, gt_encoding);
+}
+
 void SyntheticBagOptions::validate() const {
   auto fail = [](const std::string& what) { throw endoddc::io::ConfigError("synthetic bag: " + what); };
   if (out_file.empty()) fail("no output file");
@@ -109,18 +124,9 @@ SyntheticBagReport write_synthetic_bag(const SyntheticBagOptions& options,
   SyntheticBagReport report;
   const auto& t = options.topics;
   for (int64_t i = 0; i < sequence.frames; ++i) {
-    const auto frame = dataset.render(static_cast<size_t>(i));
-    const auto rgb = torch::from_blob(const_cast<uint8_t*>(frame.rgb.data()), {frame.height, frame.width, 3},
-                                      torch::kUInt8);
-    const auto gt = torch::from_blob(const_cast<float*>(frame.depth_mm.data()), {frame.height, frame.width},
-                                     torch::kFloat).clone();
-    // The evaluator's sampling (EvaluatorOptions: Rng(mix_seed(seed, index))), so evaluating the bag's
-    // own samples equals evaluating the sequence with --points and the same seed.
-    data::Rng rng(data::mix_seed(options.sparse_seed, static_cast<uint64_t>(i)));
-    const auto sparse = data::sample_uniform(gt.unsqueeze(0), options.points, rng)[0];
     const ros::Time stamp = start + ros::Duration(static_cast<double>(i) / sequence.frame_rate_hz);
-    const auto m = frame_messages(rgb, sparse, gt, frame.K, stamp, options.mount, options.sparse_encoding,
-                                  options.gt_encoding);
+    const auto m = sequence_frame_messages(dataset, i, options.points, options.sparse_seed, stamp, options.mount,
+                                           options.sparse_encoding, options.gt_encoding);
     bag.write(t.camera_info, stamp, m.info);
     bag.write(t.colour, stamp, m.colour);
     bag.write(t.sparse_image, stamp, m.sparse);

@@ -5,12 +5,12 @@
 // diffusion-schedule knob; and a nodelet unloaded while it completes a frame.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <functional>
 #include <map>
 #include <mutex>
 #include <thread>
-#include <atomic>
 
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <dynamic_reconfigure/Reconfigure.h>
@@ -29,17 +29,16 @@
 #include "endoddc/data/random.h"
 #include "endoddc/data/sparse_sampling.h"
 #include "endoddc/data/synthetic_colon.h"
-#include "endoddc/pipeline/projection.h"
 #include "endoddc_ros/image_conversions.h"
+#include "endoddc_ros/synthetic_bag.h"
 
 namespace {
 
 namespace enc = sensor_msgs::image_encodings;
 constexpr int64_t kHeight = 256, kWidth = 320;
-constexpr const char* kCameraFrame = "camera_optical_frame";
-constexpr const char* kTofFrame = "tof";
-// The ToF frame: 5 mm right of the camera, turned 90 degrees about the optical axis.
-constexpr double kTofX = 0.005;
+// The ToF sensor of the synthetic bags: 5 mm right of the camera, turned 90 degrees about the optical axis.
+const endoddc_ros::TofMount kMount;
+const std::string kCameraFrame = kMount.camera_frame;
 
 struct TestFrame {
   sensor_msgs::Image colour, sparse;
@@ -58,39 +57,15 @@ TestFrame make_frame(int index, double stamp_s) {
   f.gt_mm = torch::from_blob(const_cast<float*>(r.depth_mm.data()), {kHeight, kWidth}, torch::kFloat).clone();
   endoddc::data::Rng rng(100 + index);
   f.sparse_mm = endoddc::data::sample_uniform(f.gt_mm.unsqueeze(0), 500, rng)[0];
-  std_msgs::Header header;
-  header.stamp = ros::Time(stamp_s);
-  header.frame_id = kCameraFrame;
-  f.colour.header = header;
-  f.colour.encoding = enc::RGB8;
-  f.colour.height = kHeight;
-  f.colour.width = kWidth;
-  f.colour.step = kWidth * 3;
-  f.colour.data = r.rgb;
-  f.sparse = *endoddc_ros::depth_image_from_mm(f.sparse_mm, f.sparse_mm > 0, header,
-                                               endoddc_ros::DepthEncoding::kMetres32);
-  f.info.header = header;
-  f.info.width = kWidth;
-  f.info.height = kHeight;
-  f.info.distortion_model = "plumb_bob";
-  f.info.D = {0, 0, 0, 0, 0};
-  f.info.K = {r.K.fx, 0, r.K.cx, 0, r.K.fy, r.K.cy, 0, 0, 1};
-  f.info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-  f.info.P = {r.K.fx, 0, r.K.cx, 0, 0, r.K.fy, r.K.cy, 0, 0, 0, 1, 0};
-  // The samples as points in the ToF frame: p_cam = Rz(90) p_tof + t, so p_tof = Rz(-90) (p_cam - t).
-  const auto points_mm = endoddc::pipeline::back_project_valid(f.sparse_mm, r.K);
-  f.cloud.header = header;
-  f.cloud.header.frame_id = kTofFrame;
-  sensor_msgs::PointCloud2Modifier modifier(f.cloud);
-  modifier.setPointCloud2FieldsByString(1, "xyz");
-  modifier.resize(points_mm.size(0));
-  sensor_msgs::PointCloud2Iterator<float> x(f.cloud, "x"), y(f.cloud, "y"), z(f.cloud, "z");
-  for (int64_t i = 0; i < points_mm.size(0); ++i, ++x, ++y, ++z) {
-    const double cx = points_mm[i][0].item<double>() / 1000.0 - kTofX, cy = points_mm[i][1].item<double>() / 1000.0;
-    *x = static_cast<float>(cy);
-    *y = static_cast<float>(-cx);
-    *z = static_cast<float>(points_mm[i][2].item<double>() / 1000.0);
-  }
+  const auto rgb = torch::from_blob(const_cast<uint8_t*>(r.rgb.data()), {kHeight, kWidth, 3}, torch::kUInt8);
+  // The bags' messages: the samples as a 32FC1 image and as a cloud in the ToF frame.
+  const auto m = endoddc_ros::frame_messages(rgb, f.sparse_mm, f.gt_mm, r.K, ros::Time(stamp_s), kMount,
+                                             endoddc_ros::DepthEncoding::kMetres32,
+                                             endoddc_ros::DepthEncoding::kMetres32);
+  f.colour = m.colour;
+  f.sparse = m.sparse;
+  f.info = m.info;
+  f.cloud = m.cloud;
   return f;
 }
 
@@ -114,14 +89,7 @@ class NodeletHarness {
           std::lock_guard<std::mutex> lock(mutex_);
           for (const auto& status : m->status) diagnostics_[status.name] = status;
         }));
-    geometry_msgs::TransformStamped tof;
-    tof.header.stamp = ros::Time::now();
-    tof.header.frame_id = kCameraFrame;
-    tof.child_frame_id = kTofFrame;
-    tof.transform.translation.x = kTofX;
-    tof.transform.rotation.z = std::sqrt(0.5);
-    tof.transform.rotation.w = std::sqrt(0.5);
-    tf_.sendTransform(tof);
+    tf_.sendTransform(endoddc_ros::tof_transform(kMount, ros::Time::now()));
   }
 
   // Spins until `done` holds or `timeout_s` passes; returns `done()`.

@@ -97,7 +97,8 @@ std::string shape_text(const torch::Tensor& t) {
 // A recorded completion as the pipeline would have returned it: valid where positive and finite,
 // the whole frame supported, no timings. Returns why it cannot be used, if so.
 std::optional<std::string> recorded_completion(const EvalFrame& frame, const pipeline::CompletionInput& input,
-                                               const torch::Tensor& gt, pipeline::CompletionResult& out) {
+                                               const torch::Tensor& sparse_hw, const torch::Tensor& gt,
+                                               pipeline::CompletionResult& out) {
   const auto depth = frame.recorded_depth_mm.to(torch::kCPU, torch::kFloat32);
   if (depth.dim() != 2 || depth.sizes() != gt.sizes()) {
     return "recorded depth " + shape_text(depth) + " does not match the ground truth " + shape_text(gt);
@@ -106,7 +107,7 @@ std::optional<std::string> recorded_completion(const EvalFrame& frame, const pip
   out.depth_mm = torch::where(out.valid, depth, torch::zeros_like(depth));
   out.supported = torch::ones_like(out.valid);
   out.K = input.K;
-  out.sparse_count = (sparse_image(input, gt.size(0), gt.size(1)) > kValidDepthThresholdMm).sum().item<int64_t>();
+  out.sparse_count = (sparse_hw > kValidDepthThresholdMm).sum().item<int64_t>();
   out.sparse_used = out.sparse_count;
   return std::nullopt;
 }
@@ -516,7 +517,8 @@ EvalSummary Evaluator::run(FrameSource& source) {
 
     FrameOutcome out;
     if (frame->recorded_depth_mm.defined()) {
-      if (auto problem = recorded_completion(*frame, input, gt, out.completion)) {
+      out.sparse_hw = sparse_image(input, gt.size(0), gt.size(1));
+      if (auto problem = recorded_completion(*frame, input, out.sparse_hw, gt, out.completion)) {
         skip(*problem);
         continue;
       }
@@ -527,6 +529,8 @@ EvalSummary Evaluator::run(FrameSource& source) {
         skip(e.what());
         continue;
       }
+      // After the pipeline has validated the input (points included).
+      out.sparse_hw = sparse_image(input, gt.size(0), gt.size(1));
     }
     const auto& c = out.completion;
     // Every method is judged on the valid GT the network sees (a crop's cut-off is nobody's
@@ -543,7 +547,6 @@ EvalSummary Evaluator::run(FrameSource& source) {
     const auto gt_eval = torch::where(out.eval_mask, gt, torch::zeros_like(gt));
     const double coverage = (out.eval_mask & c.valid.to(torch::kCPU, torch::kBool)).sum().item<double>() /
                             static_cast<double>(eval_count);
-    out.sparse_hw = sparse_image(input, gt.size(0), gt.size(1));
 
     FrameRecord model_record{index, frame->id, kModelMethod,
                              compute_depth_metrics(c.depth_mm.to(torch::kCPU, torch::kFloat32), gt_eval),

@@ -193,7 +193,6 @@ std::string format_summary(const eval::EvalSummary& s, const std::vector<eval::S
 }
 
 eval::SweepResult run_evaluate(const EvaluateConfig& config, std::ostream& out, std::ostream& err) {
-  validate(config);
   const eval::FrameSourceFactory factory = [&config] {
     return eval::make_dataset_source(config.data_dir, config.format, config.frames);
   };
