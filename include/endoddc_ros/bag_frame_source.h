@@ -68,8 +68,6 @@ class BagFrameSource : public endoddc::eval::FrameSource {
   std::string describe() const override;
   std::vector<Skip> skips() const override { return skips_; }
   std::string recorded_name() const override;
-  /// Recorded completions loaded (recorded_bags only).
-  size_t recorded_count() const { return recorded_.size(); }
   const BagSkipCounts& skip_counts() const { return counts_; }
 
  private:

@@ -42,7 +42,6 @@ endoddc::eval::SweepResult run_evaluate_bag(const EvaluateBagConfig& config, std
   auto source_options = config.source;
   source_options.max_frames = config.evaluation.frames;
   source_options.warn = [&err](const std::string& m) { err << kProgram << ": warning: " << m << "\n"; };
-  BagSkipCounts counts;  // of the main run (the last source of a sweep reads the same bags)
   const endoddc::eval::FrameSourceFactory factory = [&]() -> std::unique_ptr<endoddc::eval::FrameSource> {
     auto source = std::make_unique<BagFrameSource>(source_options);
     source_options.warn = [](const std::string&) {};  // the first source has said it
