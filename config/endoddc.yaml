@@ -16,6 +16,11 @@ pipeline:
   sampling:            # the diffusion's DDIM schedule; model = the one the weights were trained with.
     preset: model      # Others (reference, or steps / spacing / start_step) cost accuracy: README,
                        # "The diffusion schedule". Also a dynamic_reconfigure knob.
+  # GPU speed (README, "Performance"; config/endoddc_gpu.yaml turns them on):
+  cuda_graphs: false   # replay the network as one CUDA graph (CUDA only; the first frame captures it)
+  cudnn_benchmark: true  # cuDNN picks its fastest algorithms per shape (CUDA only, process-wide)
+  channels_last: []    # stages in NHWC memory format: backbone, gru, diffusion, spn
+  stage_timing: true   # per-stage times in ~stats (a GPU synchronises at every stage boundary)
 sparse_input: image    # image (sparse_depth/image_rect) | points (sparse_points, any frame, via tf2)
 sync:
   exact: false         # ExactTime instead of ApproximateTime

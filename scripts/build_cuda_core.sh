@@ -28,12 +28,16 @@ cmake_dir="$torch_dir/share/cmake/Torch"
 
 # Without a GPU driver, libcuda.so (a dependency of the CUDA libraries) is absent: let the linker
 # accept that, as the loader on a GPU machine resolves it.
-link_flags=""
-if ! ldconfig -p 2>/dev/null | grep -q 'libcuda\.so\.1'; then link_flags="-Wl,--allow-shlib-undefined"; fi
+# ENDODDC_LINK_FLAGS and ENDODDC_CMAKE_ARGS come from scripts/gpu_bundle.sh --activate on a machine
+# without the core's system libraries.
+link_flags="${ENDODDC_LINK_FLAGS:-}"
+if ! ldconfig -p 2>/dev/null | grep -q 'libcuda\.so\.1'; then link_flags="$link_flags -Wl,--allow-shlib-undefined"; fi
+read -r -a extra_args <<<"${ENDODDC_CMAKE_ARGS:-}"
 export PATH="/usr/bin:$PATH"
 generator=()
 command -v ninja >/dev/null && generator=(-G Ninja)
 cmake -S "$root" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release -DENDODDC_BUILD_ROS=OFF \
-  -DTorch_DIR="$cmake_dir" -DCMAKE_EXE_LINKER_FLAGS="$link_flags" -DCMAKE_SHARED_LINKER_FLAGS="$link_flags"
+  -DTorch_DIR="$cmake_dir" -DCMAKE_EXE_LINKER_FLAGS="$link_flags" -DCMAKE_SHARED_LINKER_FLAGS="$link_flags" \
+  "${extra_args[@]}"
 cmake --build "$build" -j "${ENDODDC_JOBS:-$(nproc)}" "$@"
 echo "CUDA core built in $build against $torch_dir"

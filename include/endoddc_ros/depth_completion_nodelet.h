@@ -115,6 +115,7 @@ class DepthCompletionNodelet : public nodelet::Nodelet {
   /// frames (the pipeline is not touched while it completes one).
   std::optional<endoddc::pipeline::DiffusionSampling> pending_sampling_;
   std::string sampling_text_;  ///< describe_sampling of the schedule in use
+  std::string graph_text_;     ///< CompletionPipeline::graph_status after the last frame
   endoddc::diffusion::DiffusionOptions stored_diffusion_;  ///< the model's own, before any override
   endoddc::EndoddcConfig applied_knobs_;  ///< the accepted schedule knobs
   FrameCounters counters_;

@@ -43,6 +43,27 @@ TEST(EndoDdcBehaviour, SameInputAndSeedGiveBitIdenticalDepth) {
   EXPECT_FALSE(torch::equal(a, model->infer(in.rgb, in.sparse_mm, other_seed).depth_mm));
 }
 
+TEST(EndoDdcBehaviour, TheDiffusionNoiseIsTheDrawInferMakes) {
+  // What lets a CUDA graph hold the noise fixed: passing it in reproduces infer exactly.
+  for (auto grid : {diffusion::DiffusionGrid::kNative, diffusion::DiffusionGrid::kOfficial}) {
+    auto options = preset("tiny");
+    options.diffusion.grid = grid;
+    auto model = make_model(options);
+    auto in = make_inputs(64, 80);
+    in.rgb = torch::cat({in.rgb, in.rgb.flip({3})});
+    in.sparse_mm = torch::cat({in.sparse_mm, in.sparse_mm.flip({3})});
+    ForwardOptions fixed;
+    fixed.x_T = model->diffusion_noise(2, 64, 80, in.rgb.options());
+    EXPECT_TRUE(torch::equal(model->infer(in.rgb, in.sparse_mm).depth_mm,
+                             model->infer(in.rgb, in.sparse_mm, fixed).depth_mm))
+        << to_string(grid);
+    // And it is real noise: other noise gives other depth.
+    fixed.x_T = fixed.x_T->flip({2});
+    EXPECT_FALSE(torch::equal(model->infer(in.rgb, in.sparse_mm).depth_mm,
+                              model->infer(in.rgb, in.sparse_mm, fixed).depth_mm));
+  }
+}
+
 TEST(EndoDdcBehaviour, WorksAtPaperAndReferenceSizesInBothGrids) {
   for (auto grid : {diffusion::DiffusionGrid::kNative, diffusion::DiffusionGrid::kOfficial}) {
     auto options = preset("tiny");

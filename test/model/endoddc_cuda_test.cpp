@@ -2,6 +2,8 @@
 // `_CUDA` suffix lets GPU runs select these tests (--gtest_filter=*_CUDA*).
 #include <gtest/gtest.h>
 
+#include <iostream>
+
 #include "endoddc/model/endoddc.h"
 
 namespace endoddc::model {
@@ -30,6 +32,42 @@ TEST(EndoDdcDevice, InferenceAgreesWithCpu_CUDA) {
   // float32 rounding differs (amplified by the 10 DDIM steps, see the golden README).
   const double scale = std::max(1.0, cpu.abs().max().item<double>());
   EXPECT_LE((cuda.cpu() - cpu).abs().max().item<double>(), 2e-3 * scale);
+}
+
+// The paper preset at its own size, 256x320, with the reference's 20 DDIM steps: the parity
+// tolerance of the golden README (2e-3 of the largest value downstream of the diffusion, 1e-4
+// before it).
+TEST(EndoDdcDevice, PaperPresetAgreesWithCpuInFp32_CUDA) {
+  if (!torch::cuda::is_available()) GTEST_SKIP() << "no CUDA device";
+  const bool tf32_cudnn = at::globalContext().allowTF32CuDNN(), tf32_cublas = at::globalContext().allowTF32CuBLAS();
+  at::globalContext().setAllowTF32CuDNN(false);
+  at::globalContext().setAllowTF32CuBLAS(false);
+  torch::manual_seed(6);
+  EndoDdc model(preset("paper"));
+  model->eval();
+  {
+    torch::NoGradGuard no_grad;
+    model->named_parameters()["backbone.dep_dec0.0.bias"].fill_(30.0);
+  }
+  const auto rgb = torch::randn({1, 3, 256, 320});
+  const auto sparse = 50.0 * (torch::rand({1, 1, 256, 320}) < 0.01).to(torch::kFloat);
+  ForwardOptions keep_gru;
+  keep_gru.keep_last_gru_depth = true;
+  const auto cpu = model->infer(rgb, sparse, keep_gru);
+  model->to(torch::kCUDA);
+  const auto cuda = model->infer(rgb.cuda(), sparse.cuda(), keep_gru);
+  auto expect_close = [](const torch::Tensor& device, const torch::Tensor& host, double relative, const char* what) {
+    const double scale = std::max(1.0, host.abs().max().item<double>());
+    const double gap = (device.cpu() - host).abs().max().item<double>();
+    std::cout << what << ": max |cuda - cpu| " << gap << " (" << gap / scale << " of the largest value)\n";
+    EXPECT_LE(gap, relative * scale) << what;
+  };
+  expect_close(cuda.init_depth, cpu.init_depth, 1e-4, "coarse depth");
+  expect_close(cuda.gru_depth, cpu.gru_depth, 1e-4, "GRU depth");
+  expect_close(cuda.diffusion_depth, cpu.diffusion_depth, 2e-3, "diffusion depth");
+  expect_close(cuda.depth_mm, cpu.depth_mm, 2e-3, "depth");
+  at::globalContext().setAllowTF32CuDNN(tf32_cudnn);
+  at::globalContext().setAllowTF32CuBLAS(tf32_cublas);
 }
 
 }  // namespace

@@ -15,29 +15,13 @@
 #include "endoddc/io/config_error.h"
 #include "endoddc/model/model_weights.h"
 #include "endoddc/pipeline/projection.h"
+#include "pipeline/rendered_frame.h"
 
 namespace endoddc::pipeline {
 namespace {
 
-struct Frame {
-  CompletionInput input;
-  torch::Tensor gt_mm;  // [H,W]
-};
-
-Frame make_frame(int64_t height, int64_t width, int64_t points = 300, uint64_t seed = 3) {
-  data::ColonRenderOptions render;
-  render.height = height;
-  render.width = width;
-  const data::SyntheticColon colon(data::ColonSceneOptions{}, seed);
-  const auto rendered = colon.render(colon.path_pose(data::CameraPathOptions{}, 2), render);
-  const auto sample = data::to_depth_sample(rendered, "test");
-  data::Rng rng(seed);
-  Frame frame;
-  frame.input.image = torch::from_blob(const_cast<uint8_t*>(rendered.rgb.data()), {height, width, 3}, torch::kUInt8).clone();
-  frame.input.K = rendered.K;
-  frame.input.sparse_depth_mm = data::sample_uniform(sample.gt_depth_mm, points, rng)[0];
-  frame.gt_mm = sample.gt_depth_mm[0];
-  return frame;
+RenderedFrame make_frame(int64_t height, int64_t width, int64_t points = 300, uint64_t seed = 3) {
+  return render_frame(height, width, points, seed);
 }
 
 model::EndoDdc make_model() {
@@ -239,6 +223,69 @@ TEST(CompletionPipeline, BadConfigurationIsAConfigError) {
     bad.device = "cuda";
     expect_config_error(bad, "no CUDA device");
   }
+  bad = options;
+  bad.cuda_graphs = true;  // on the CPU
+  expect_config_error(bad, "'cuda_graphs'");
+  bad = options;
+  bad.channels_last = {"backbone", "upsample"};
+  expect_config_error(bad, "unknown stage 'upsample'");
+  bad.channels_last = {"gru", "gru"};
+  expect_config_error(bad, "listed twice");
+  try {
+    auto wrapped = options_for(64, 96);
+    wrapped.channels_last = {"backbone"};
+    CompletionPipeline pipeline(make_model(), wrapped);
+    ADD_FAILURE() << "a wrapped model took channels_last";
+  } catch (const io::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("wrapped"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CompletionPipeline, ChannelsLastStagesGiveTheSameDepth) {
+  const auto frame = make_frame(64, 96);
+  auto options = options_for(64, 96);
+  options.model = "tiny";
+  torch::manual_seed(9);
+  CompletionPipeline contiguous(options);
+  const auto reference = contiguous.complete(frame.input);
+  for (const auto& stages : std::vector<std::vector<std::string>>{
+           {"backbone"}, {"gru"}, {"diffusion"}, {"spn"}, {"backbone", "gru", "diffusion", "spn"}}) {
+    auto nhwc = options;
+    nhwc.channels_last = stages;
+    torch::manual_seed(9);  // the same random weights
+    CompletionPipeline pipeline(nhwc);
+    bool converted = false;
+    for (const auto& p : pipeline.model()->parameters()) {
+      converted |= p.dim() == 4 && p.size(1) > 1 && p.size(2) * p.size(3) > 1 &&
+                   p.is_contiguous(at::MemoryFormat::ChannelsLast) && !p.is_contiguous();
+    }
+    EXPECT_TRUE(converted) << stages.front() << ": no weight is channels-last";
+    const auto out = pipeline.complete(frame.input);
+    ASSERT_TRUE(torch::equal(out.valid, reference.valid)) << stages.front();
+    // Only the convolution kernels' summation order differs: float32 rounding, amplified by the
+    // DDIM steps as in the golden README (2e-3 of the largest value).
+    const double scale = std::max(1.0, reference.depth_mm.abs().max().item<double>());
+    EXPECT_LE((out.depth_mm - reference.depth_mm).abs().max().item<double>(), 2e-3 * scale) << stages.front();
+  }
+}
+
+TEST(CompletionPipeline, WithoutStageTimingOnlyTheTotalAndTheHostStagesAreTimed) {
+  const auto frame = make_frame(64, 96);
+  auto options = options_for(64, 96);
+  CompletionPipeline timed(make_model(), options);
+  options.stage_timing = false;
+  CompletionPipeline untimed(make_model(), options);
+  EXPECT_EQ(untimed.graph_status(), "off");
+  const auto a = timed.complete(frame.input);
+  const auto b = untimed.complete(frame.input);
+  EXPECT_TRUE(torch::equal(a.depth_mm, b.depth_mm));
+  EXPECT_FALSE(b.graph_replayed);
+  EXPECT_GT(a.timings.ms(PipelineStage::kBackbone), 0.0);
+  EXPECT_GT(a.timings.ms(PipelineStage::kDiffusion), 0.0);
+  EXPECT_EQ(b.timings.ms(PipelineStage::kBackbone), 0.0);
+  EXPECT_EQ(b.timings.ms(PipelineStage::kDiffusion), 0.0);
+  EXPECT_GT(b.timings.ms(PipelineStage::kPreprocess), 0.0);
+  EXPECT_GT(b.timings.total_ms, b.timings.ms(PipelineStage::kPreprocess) + b.timings.ms(PipelineStage::kPostprocess));
 }
 
 TEST(CompletionPipeline, TheSamplingScheduleIsAKnobOverTheSameWeights) {
@@ -336,8 +383,13 @@ TEST(CompletionPipeline, Bf16AutocastStaysCloseToFp32InMillimetres) {
 TEST(PipelineOptions, OneSchemaForYamlAndJson) {
   const auto options = pipeline_options_from_string(
       "model: tiny\ndevice: cpu\nprecision: bf16\nthreads: 2\nnetwork_height: 128\nnetwork_width: 160\n"
-      "fit: pad\nmin_depth_mm: 1.5\nmax_depth_mm: 90\n",
+      "fit: pad\nmin_depth_mm: 1.5\nmax_depth_mm: 90\ncuda_graphs: true\ncudnn_benchmark: false\n"
+      "channels_last: [backbone, diffusion]\nstage_timing: false\n",
       "test.yaml");
+  EXPECT_TRUE(options.cuda_graphs);
+  EXPECT_FALSE(options.cudnn_benchmark);
+  EXPECT_EQ(options.channels_last, (std::vector<std::string>{"backbone", "diffusion"}));
+  EXPECT_FALSE(options.stage_timing);
   EXPECT_EQ(options.model, "tiny");
   EXPECT_EQ(options.precision, "bf16");
   EXPECT_EQ(options.network_width, 160);
@@ -361,6 +413,7 @@ TEST(PipelineOptions, OneSchemaForYamlAndJson) {
   expect_error("threads: many\n", "'threads' has the wrong type");
   expect_error("network_height: 70\n", "network_height");
   expect_error("- a list\n", "must be a mapping");
+  expect_error("channels_last: [spn, unet]\n", "unknown stage 'unet'");
 }
 
 }  // namespace

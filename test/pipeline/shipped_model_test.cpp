@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <iterator>
 #include <vector>
 
@@ -18,6 +20,30 @@ namespace endoddc::pipeline {
 namespace {
 
 const std::filesystem::path kShippedFile = std::filesystem::path(ENDODDC_SOURCE_DIR) / "models/endoddc_cpu.safetensors";
+
+struct UnseenFrame {
+  CompletionInput input;
+  torch::Tensor gt_mm;      // [H,W]
+  torch::Tensor sparse_mm;  // [H,W], the input's samples
+};
+
+// A rendered scene of the training randomization with a seed no training run used
+// (config/train/shipped.yaml: 43), and 500 uniform samples, the count the model was trained at.
+UnseenFrame unseen_frame(uint64_t seed, int64_t pose = 3) {
+  const auto settings = data::draw_settings(data::training_randomization(), {}, seed);
+  const data::SyntheticColon colon(settings.scene, seed);
+  const auto rendered = colon.render(colon.path_pose(data::CameraPathOptions{}, pose), settings.render, seed);
+  const auto sample = data::to_depth_sample(rendered, "unseen");
+  data::Rng rng(seed);
+  UnseenFrame frame;
+  frame.sparse_mm = data::sample_uniform(sample.gt_depth_mm, 500, rng)[0];
+  frame.input.image = torch::from_blob(const_cast<uint8_t*>(rendered.rgb.data()),
+                                       {rendered.height, rendered.width, 3}, torch::kUInt8).clone();
+  frame.input.K = rendered.K;
+  frame.input.sparse_depth_mm = frame.sparse_mm;
+  frame.gt_mm = sample.gt_depth_mm[0];
+  return frame;
+}
 
 TEST(ShippedModel, TheLibraryCarriesTheRepositorysFile) {
   std::ifstream file(kShippedFile, std::ios::binary);
@@ -48,23 +74,12 @@ TEST(ShippedModel, CompletesUnseenScenesBetterThanNearestFill) {
   CompletionPipeline pipeline{PipelineOptions{}};
   double model_sq = 0.0, nearest_sq = 0.0;
   int64_t count = 0;
-  const auto randomization = data::training_randomization();
   for (uint64_t scene = 0; scene < 3; ++scene) {
-    const uint64_t seed = 0xC0FFEE + scene;  // not a training seed (config/train/shipped.yaml: 43)
-    const auto settings = data::draw_settings(randomization, {}, seed);
-    const data::SyntheticColon colon(settings.scene, seed);
-    const auto rendered = colon.render(colon.path_pose(data::CameraPathOptions{}, 3), settings.render, seed);
-    const auto sample = data::to_depth_sample(rendered, "unseen");
-    data::Rng rng(seed);
-    const auto sparse = data::sample_uniform(sample.gt_depth_mm, 500, rng)[0];
-    CompletionInput input;
-    input.image = torch::from_blob(const_cast<uint8_t*>(rendered.rgb.data()),
-                                   {rendered.height, rendered.width, 3}, torch::kUInt8).clone();
-    input.K = rendered.K;
-    input.sparse_depth_mm = sparse;
-    const auto result = pipeline.complete(input);
+    const auto frame = unseen_frame(0xC0FFEE + scene);
+    const auto& sparse = frame.sparse_mm;
+    const auto result = pipeline.complete(frame.input);
     const auto nearest = data::nearest_fill(sparse.unsqueeze(0))[0];
-    const auto gt = sample.gt_depth_mm[0];
+    const auto& gt = frame.gt_mm;
     // Where the output is invalid its depth is 0 and counts as an error (as in the evaluator).
     const auto judged = (gt > 0) & (sparse == 0) & result.supported;
     model_sq += (result.depth_mm - gt).masked_select(judged).square().sum().item<double>();
@@ -86,20 +101,8 @@ TEST(ShippedModel, TheSelfCheckTrustsItOnScenesLikeItsTrainingData) {
   options.self_check.warn_after_frames = 2;
   CompletionPipeline pipeline(options);
   SelfCheckMonitor monitor(options.self_check.warn_after_frames);
-  const auto randomization = data::training_randomization();
   for (uint64_t scene = 0; scene < 4; ++scene) {
-    const uint64_t seed = 0xBEEF + scene;
-    const auto settings = data::draw_settings(randomization, {}, seed);
-    const data::SyntheticColon colon(settings.scene, seed);
-    const auto rendered = colon.render(colon.path_pose(data::CameraPathOptions{}, 2), settings.render, seed);
-    const auto sample = data::to_depth_sample(rendered, "unseen");
-    data::Rng rng(seed);
-    CompletionInput input;
-    input.image = torch::from_blob(const_cast<uint8_t*>(rendered.rgb.data()),
-                                   {rendered.height, rendered.width, 3}, torch::kUInt8).clone();
-    input.K = rendered.K;
-    input.sparse_depth_mm = data::sample_uniform(sample.gt_depth_mm, 500, rng)[0];
-    const auto result = pipeline.complete(input);
+    const auto result = pipeline.complete(unseen_frame(0xBEEF + scene, /*pose=*/2).input);
     ASSERT_TRUE(result.self_check.checked);
     std::cout << "scene " << scene << ": self-check MAE model " << result.self_check.model_mae_mm << " mm, nearest "
               << result.self_check.nearest_mae_mm << " mm at " << result.self_check.held_out << " samples\n";
@@ -107,6 +110,79 @@ TEST(ShippedModel, TheSelfCheckTrustsItOnScenesLikeItsTrainingData) {
     EXPECT_FALSE(monitor.warning());
   }
   EXPECT_LE(monitor.worse_frames(), 1);
+}
+
+// Reduced precision against fp32 on the same unseen frames, where both outputs are valid.
+struct PrecisionGap {
+  double median_mm = 0, p99_mm = 0;     // |reduced - fp32|
+  double fp32_rmse_mm = 0, reduced_rmse_mm = 0;  // against the ground truth, off the samples
+};
+
+PrecisionGap precision_gap(const std::string& device, const std::string& precision) {
+  PipelineOptions options;
+  options.device = device;
+  CompletionPipeline fp32(options);
+  options.precision = precision;
+  CompletionPipeline reduced(options);
+  std::vector<torch::Tensor> gaps;
+  double fp32_sq = 0, reduced_sq = 0;
+  int64_t judged_count = 0;
+  for (uint64_t scene = 0; scene < 3; ++scene) {
+    const auto frame = unseen_frame(0xF00D + scene);
+    const auto a = fp32.complete(frame.input), b = reduced.complete(frame.input);
+    const auto both = a.valid & b.valid;
+    gaps.push_back((b.depth_mm - a.depth_mm).abs().masked_select(both));
+    const auto judged = both & (frame.gt_mm > 0) & (frame.sparse_mm == 0);
+    fp32_sq += (a.depth_mm - frame.gt_mm).masked_select(judged).square().sum().item<double>();
+    reduced_sq += (b.depth_mm - frame.gt_mm).masked_select(judged).square().sum().item<double>();
+    judged_count += judged.sum().item<int64_t>();
+  }
+  const auto all = std::get<0>(torch::cat(gaps).sort());
+  PrecisionGap gap;
+  gap.median_mm = all[all.size(0) / 2].item<double>();
+  gap.p99_mm = all[static_cast<int64_t>(0.99 * static_cast<double>(all.size(0) - 1))].item<double>();
+  gap.fp32_rmse_mm = std::sqrt(fp32_sq / static_cast<double>(judged_count));
+  gap.reduced_rmse_mm = std::sqrt(reduced_sq / static_cast<double>(judged_count));
+  std::cout << precision << " on " << device << " vs fp32: |difference| median " << gap.median_mm << " mm, p99 "
+            << gap.p99_mm << " mm; RMSE against the ground truth " << gap.reduced_rmse_mm << " vs "
+            << gap.fp32_rmse_mm << " mm\n";
+  return gap;
+}
+
+// The tolerance, in millimetres. What matters is that reduced precision adds nothing a user would
+// notice to the model's own error (RMSE about 1.9 mm on these scenes): the RMSE may grow by at most
+// 5 % (0.1 mm). Per pixel, bf16 keeps 8 significant bits, a relative step of 2^-8 = 0.4 %, so one
+// rounding of a 25 mm depth is 0.1 mm: the median pixel may move by less than that one step, and
+// the 99th percentile by ten (1 mm), where edges and the diffusion amplify it. fp16 keeps 11 bits,
+// eight times finer: 0.02 and 0.25 mm. The output itself is float32 (DySPN runs in fp32), so the
+// rounding of the layers before it averages out: the CPU's bf16 gave a median of 0.006 mm and a
+// 99th percentile of 0.11 mm. A wrong fp32 island (quantiles, timesteps) moves depth by millimetres.
+void expect_within_tolerance(const PrecisionGap& gap, const std::string& precision) {
+  const bool bf16 = precision == "bf16";
+  EXPECT_LE(gap.median_mm, bf16 ? 0.1 : 0.02) << precision;
+  EXPECT_LE(gap.p99_mm, bf16 ? 1.0 : 0.25) << precision;
+  EXPECT_LE(gap.reduced_rmse_mm, 1.05 * gap.fp32_rmse_mm) << precision;
+}
+
+TEST(ShippedModel, Bf16AddsAtMostAFractionOfAMillimetre) {
+  PrecisionGap gap;
+  try {
+    gap = precision_gap("cpu", "bf16");
+  } catch (const c10::Error& e) {
+    GTEST_SKIP() << "this libtorch's CPU autocast cannot run bf16: " << e.what_without_backtrace();
+  }
+  expect_within_tolerance(gap, "bf16");
+}
+
+TEST(ShippedModel, ReducedPrecisionAddsAtMostAFractionOfAMillimetre_CUDA) {
+  if (!torch::cuda::is_available()) GTEST_SKIP() << "no CUDA device";
+  // The fp32 reference in true float32 (TF32 convolutions would themselves round to 10 bits).
+  const bool tf32_cudnn = at::globalContext().allowTF32CuDNN(), tf32_cublas = at::globalContext().allowTF32CuBLAS();
+  at::globalContext().setAllowTF32CuDNN(false);
+  at::globalContext().setAllowTF32CuBLAS(false);
+  for (const std::string precision : {"bf16", "fp16"}) expect_within_tolerance(precision_gap("cuda", precision), precision);
+  at::globalContext().setAllowTF32CuDNN(tf32_cudnn);
+  at::globalContext().setAllowTF32CuBLAS(tf32_cublas);
 }
 
 }  // namespace

@@ -18,6 +18,21 @@ TEST(NodeletOptions, TheShippedConfigParsesToTheDefaults) {
   EXPECT_EQ(options.pipeline.threads, 2);
 }
 
+TEST(NodeletOptions, TheGpuConfigChangesOnlyThePipelinesSpeedKeys) {
+  const auto gpu = load_nodelet_options(std::string(ENDODDC_SOURCE_DIR) + "/config/endoddc_gpu.yaml");
+  EXPECT_EQ(gpu.pipeline.device, "cuda");
+  EXPECT_EQ(gpu.pipeline.precision, "bf16");
+  EXPECT_TRUE(gpu.pipeline.cuda_graphs);
+  EXPECT_FALSE(gpu.pipeline.stage_timing);
+  // Everything else is the shipped configuration's.
+  auto expected = load_nodelet_options(std::string(ENDODDC_SOURCE_DIR) + "/config/endoddc.yaml");
+  expected.pipeline.device = "cuda";
+  expected.pipeline.precision = "bf16";
+  expected.pipeline.cuda_graphs = true;
+  expected.pipeline.stage_timing = false;
+  EXPECT_EQ(nodelet_options_to_json(gpu), nodelet_options_to_json(expected));
+}
+
 TEST(NodeletOptions, BadValuesNameTheirKey) {
   auto expect_error = [](const std::string& yaml, const std::string& fragment) {
     try {

@@ -51,6 +51,11 @@ class LrdmImpl : public torch::nn::Module {
   /// TORCH_CHECK on shapes, dtypes and devices.
   torch::Tensor sample(const torch::Tensor& init_depth, const torch::Tensor& hidden,
                        const c10::optional<torch::Tensor>& initial_noise, uint64_t seed);
+  /// The noise sample(init_depth, hidden, {}, seed) draws first for a native h x w map: [B, 1, grid_h,
+  /// grid_w] on the UNet grid. Passed back as initial_noise it reproduces that call exactly, and with
+  /// eta = 0 it is the only draw, so a caller can hold it fixed (a CUDA graph's static noise).
+  torch::Tensor seeded_initial_noise(int64_t batch, int64_t height, int64_t width, uint64_t seed,
+                                     const torch::TensorOptions& options) const;
   /// The same with a caller-owned CPU generator (advanced by the draws).
   torch::Tensor sample(const torch::Tensor& init_depth, const torch::Tensor& hidden,
                        const c10::optional<torch::Tensor>& initial_noise, torch::Generator& generator);

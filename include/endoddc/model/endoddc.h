@@ -81,6 +81,10 @@ class EndoDdcImpl : public torch::nn::Module {
                                const ForwardOptions& forward = {});
 
   const ModelOptions& options() const { return options_; }
+  /// The diffusion noise infer draws for inputs of batch x height x width (H, W of the input, not
+  /// the GRU grid) with the model's seed; ForwardOptions::x_T = this reproduces infer exactly. With
+  /// DDIM eta > 0 the sampler draws more noise per step, so this is not all of it.
+  torch::Tensor diffusion_noise(int64_t batch, int64_t height, int64_t width, const torch::TensorOptions& options) const;
   /// Switches the diffusion's inference schedule (diffusion.sampling_steps, timestep_spacing,
   /// start_step); the weights stay. Throws std::invalid_argument (schedule unchanged) for a bad one.
   void set_diffusion_sampling(int64_t sampling_steps, diffusion::TimestepSpacing spacing, int64_t start_step);

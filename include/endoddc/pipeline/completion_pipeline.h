@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <torch/torch.h>
 
@@ -20,6 +21,7 @@
 #include "endoddc/pipeline/diffusion_sampling.h"
 #include "endoddc/model/endoddc.h"
 #include "endoddc/pipeline/frame_geometry.h"
+#include "endoddc/pipeline/graphed_inference.h"
 #include "endoddc/pipeline/input_error.h"
 #include "endoddc/pipeline/precision.h"
 #include "endoddc/pipeline/self_check.h"
@@ -59,6 +61,7 @@ struct CompletionResult {
   SparseResidual residual;   ///< at the samples the network was given (all but the held-out ones)
   SelfCheckResult self_check;
   PipelineTimings timings;
+  bool graph_replayed = false;  ///< the network ran as a CUDA graph replay (no network stage timings)
 };
 
 struct PipelineOptions {
@@ -77,6 +80,19 @@ struct PipelineOptions {
   double max_depth_mm = 150.0;  ///< output depth above this is invalid
   SelfCheckOptions self_check;  ///< hold out samples to check the network on every frame
   DiffusionSampling sampling;   ///< the diffusion's DDIM schedule (default: the model's own)
+  /// Speed on a GPU (README "Performance"). cuda_graphs: capture the network once for the network
+  /// size and replay it for every frame (graphed_inference.h); a CUDA device only, and a model whose
+  /// capture fails runs eagerly (graph_status() says why).
+  bool cuda_graphs = false;
+  /// cuDNN times its algorithms for every new shape and keeps the fastest (process-wide; false
+  /// leaves libtorch's setting alone). CUDA only.
+  bool cudnn_benchmark = true;
+  /// Network stages run in channels-last (NHWC) memory format: any of backbone, gru, diffusion, spn
+  /// (memory_format.h). Models the pipeline loads itself only.
+  std::vector<std::string> channels_last;
+  /// Time every stage (on a GPU this synchronises at each stage boundary, which costs throughput);
+  /// false: only the total, pre- and post-processing. A graph replay has no network stages.
+  bool stage_timing = true;
 
   /// Throws io::ConfigError naming the field for an inconsistent value.
   void validate() const;
@@ -99,6 +115,10 @@ void visit(V& v, PipelineOptions& o) {
   visit(self_check, o.self_check);
   auto sampling = v.child("sampling");
   visit(sampling, o.sampling);
+  v.field("cuda_graphs", o.cuda_graphs);
+  v.field("cudnn_benchmark", o.cudnn_benchmark);
+  v.field("channels_last", o.channels_last);
+  v.field("stage_timing", o.stage_timing);
 }
 
 /// PipelineOptions from a YAML/JSON document (absent keys keep their defaults), validated.
@@ -136,6 +156,9 @@ class CompletionPipeline {
   torch::Device device() const { return device_; }
   /// e.g. "small (13.6 M parameters)" or the weights file name.
   const std::string& model_name() const { return model_name_; }
+  /// CUDA graphs: "off", "not captured yet", "replaying a graph for 1x3x256x320", or why the network
+  /// runs eagerly instead ("eager: ..."), for logs and diagnostics.
+  std::string graph_status() const;
 
  private:
   PipelineOptions options_;
@@ -145,8 +168,13 @@ class CompletionPipeline {
   int64_t network_height_ = 0, network_width_ = 0;
   std::string model_name_;
   diffusion::DiffusionOptions stored_diffusion_;  // the model's own schedule, before `sampling`
+  std::unique_ptr<GraphedInference> graph_;     // the captured network, when cuda_graphs is on
+  std::string graph_failure_;                   // why capture failed (eager from then on)
 
   void configure();
+  // The network on the device inputs: a graph replay when one is (or can be) captured, else eager.
+  torch::Tensor run_network(const torch::Tensor& rgb, const torch::Tensor& sparse_mm, DeviceStageTimer& timer,
+                            bool& replayed);
 };
 
 }  // namespace endoddc::pipeline

@@ -14,7 +14,19 @@ int64_t checked_hidden_dim(int64_t hidden_dim) {
   return hidden_dim;
 }
 
+// The first draw of a sample: x_T's noise on the UNet grid.
+torch::Tensor draw_initial_noise(int64_t batch, const UnetGrid& grid, torch::Generator& generator,
+                                 const torch::TensorOptions& options) {
+  return seeded_standard_normal({batch, 1, grid.height(), grid.width()}, generator, options);
+}
+
 }  // namespace
+
+torch::Tensor LrdmImpl::seeded_initial_noise(int64_t batch, int64_t height, int64_t width, uint64_t seed,
+                                             const torch::TensorOptions& options) const {
+  auto generator = make_cpu_generator(seed);
+  return draw_initial_noise(batch, unet_grid(height, width), generator, options);
+}
 
 LrdmImpl::LrdmImpl(const diffusion::DiffusionOptions& options, int64_t hidden_dim)
     : options_(options),
@@ -93,7 +105,7 @@ torch::Tensor LrdmImpl::sample(const torch::Tensor& init_depth, const torch::Ten
                 grid.width(), "]", grid.policy() == diffusion::DiffusionGrid::kNative ? " or the native grid" : "",
                 ", got ", initial_noise->sizes());
   } else {
-    noise = seeded_standard_normal({batch, 1, grid.height(), grid.width()}, generator, init_depth.options());
+    noise = draw_initial_noise(batch, grid, generator, init_depth.options());
   }
 
   torch::Tensor x_T = noise;

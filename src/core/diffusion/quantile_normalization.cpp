@@ -30,8 +30,9 @@ QuantileRange quantile_range(const torch::Tensor& x, double q_low, double q_high
   const bool reduced = x.scalar_type() != torch::kFloat32 && x.scalar_type() != torch::kFloat64;
   const auto values = reduced ? x.to(torch::kFloat32) : x;
   // The levels carry the map's dtype, as torch.quantile(x, float) builds them in the reference.
-  const auto levels = torch::tensor({q_low, q_high}, torch::TensorOptions().dtype(torch::kFloat64))
-                          .to(values.options());
+  // They are filled on the map's device: a tensor built on the host would be a copy from pageable
+  // memory, which synchronises the stream and so cannot be captured in a CUDA graph.
+  const auto levels = torch::cat({torch::full({1}, q_low, values.options()), torch::full({1}, q_high, values.options())});
   torch::Tensor low, high;  // [1] or [B]
   if (scope == diffusion::QuantileScope::kBatch) {
     const auto q = torch::quantile(values.reshape({-1}), levels);  // [2]

@@ -46,6 +46,13 @@ void EndoDdcImpl::set_diffusion_sampling(int64_t sampling_steps, diffusion::Time
   options_.diffusion = lrdm_->options();
 }
 
+torch::Tensor EndoDdcImpl::diffusion_noise(int64_t batch, int64_t height, int64_t width,
+                                           const torch::TensorOptions& options) const {
+  TORCH_CHECK(options_.use_diffusion, "EndoDdc::diffusion_noise: this model has no diffusion");
+  return lrdm_->seeded_initial_noise(batch, height / kGruDownsampleRate, width / kGruDownsampleRate, options_.seed,
+                                     options);
+}
+
 torch::Tensor EndoDdcImpl::to_output_depth(const torch::Tensor& network_depth) const {
   return options_.depth_format == DepthFormat::kExp ? torch::exp(network_depth) : network_depth;
 }

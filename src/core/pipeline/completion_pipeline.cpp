@@ -14,6 +14,7 @@
 #include "endoddc/model/model_options_io.h"
 #include "endoddc/model/model_weights.h"
 #include "endoddc/pipeline/device.h"
+#include "endoddc/pipeline/memory_format.h"
 #include "endoddc/pipeline/projection.h"
 #include "endoddc/pipeline/shipped_model.h"
 
@@ -147,6 +148,11 @@ void PipelineOptions::validate() const {
     fail("'min_depth_mm' and 'max_depth_mm' must satisfy 0 <= min < max");
   }
   parse_precision(precision);
+  try {
+    check_channels_last_stages(channels_last);
+  } catch (const io::ConfigError& e) {
+    fail(std::string("'channels_last': ") + e.what());
+  }
   self_check.validate();
   sampling.validate();
 }
@@ -183,6 +189,7 @@ CompletionPipeline::CompletionPipeline(const PipelineOptions& options) : options
     model_name_ = std::filesystem::path(options_.weights).filename().string();
   }
   model_->eval();
+  apply_channels_last(model_, options_.channels_last);
   configure();
 }
 
@@ -194,6 +201,10 @@ CompletionPipeline::CompletionPipeline(model::EndoDdc model, const PipelineOptio
   // A wrapped model stays where its owner put it (the trainer's device).
   device_ = model_->parameters().front().device();
   check_precision_supported(precision_, device_);
+  if (!options_.channels_last.empty()) {
+    throw io::ConfigError("pipeline option 'channels_last' applies to a model the pipeline loads itself, not to a "
+                          "wrapped one (its owner chose its memory format)");
+  }
   model_name_ = model_->options().preset;
   configure();
 }
@@ -201,9 +212,25 @@ CompletionPipeline::CompletionPipeline(model::EndoDdc model, const PipelineOptio
 void CompletionPipeline::set_sampling(const DiffusionSampling& sampling) {
   apply_sampling(model_, stored_diffusion_, sampling);
   options_.sampling = sampling;
+  // A graph holds the kernels of the old schedule: capture again at the next frame.
+  graph_.reset();
+  graph_failure_.clear();
+}
+
+std::string CompletionPipeline::graph_status() const {
+  if (!options_.cuda_graphs) return "off";
+  if (graph_) return "replaying a graph for " + graph_->size_text();
+  if (!graph_failure_.empty()) return "eager: " + graph_failure_;
+  return "not captured yet (at the first frame)";
 }
 
 void CompletionPipeline::configure() {
+  if (options_.cuda_graphs) {
+    // Refused here rather than at the first frame: a configuration error, not a frame's.
+    const auto obstacle = graph_capture_obstacle(model_, device_);
+    if (!obstacle.empty()) throw io::ConfigError("pipeline option 'cuda_graphs': " + obstacle);
+  }
+  if (device_.is_cuda() && options_.cudnn_benchmark) at::globalContext().setBenchmarkCuDNN(true);
   stored_diffusion_ = model_->options().diffusion;
   apply_sampling(model_, stored_diffusion_, options_.sampling);
   if (options_.threads > 0) torch::set_num_threads(static_cast<int>(options_.threads));
@@ -217,6 +244,27 @@ void CompletionPipeline::configure() {
   name.precision(3);
   name << model_name_ << ", " << parameters / 1e6 << " M parameters";
   model_name_ = name.str();
+}
+
+torch::Tensor CompletionPipeline::run_network(const torch::Tensor& rgb, const torch::Tensor& sparse_mm,
+                                              DeviceStageTimer& timer, bool& replayed) {
+  EvalModeScope eval_mode(model_);
+  const int64_t batch = rgb.size(0), height = rgb.size(2), width = rgb.size(3);
+  if (options_.cuda_graphs && !graph_ && graph_failure_.empty()) {
+    try {
+      graph_ = std::make_unique<GraphedInference>(model_, device_, precision_, batch, height, width);
+    } catch (const GraphCaptureError& e) {
+      graph_failure_ = e.what();  // eager from now on; graph_status() tells the caller
+    }
+  }
+  if (graph_ && graph_->matches(batch, height, width)) {
+    replayed = true;
+    return graph_->run(rgb, sparse_mm);
+  }
+  const AutocastScope autocast(precision_, device_);
+  model::ForwardOptions forward;
+  if (options_.stage_timing) forward.observer = &timer;
+  return model_->infer(rgb, sparse_mm, forward).depth_mm;
 }
 
 CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
@@ -258,14 +306,7 @@ CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
   const auto sparse_in = to_device(network_sparse_mm);      // [1,1,h,w]
   timer.end(PipelineStage::kPreprocess);
 
-  torch::Tensor network_depth_mm;  // [1,h,w] float32 CPU
-  {
-    EvalModeScope eval_mode(model_);
-    AutocastScope autocast(precision_, device_);
-    model::ForwardOptions forward;
-    forward.observer = &timer;
-    network_depth_mm = model_->infer(rgb_in, sparse_in, forward).depth_mm[0];
-  }
+  torch::Tensor network_depth_mm = run_network(rgb_in, sparse_in, timer, result.graph_replayed)[0];  // [1,h,w]
 
   timer.begin(PipelineStage::kPostprocess);
   network_depth_mm = network_depth_mm.to(torch::kCPU, torch::kFloat);

@@ -77,6 +77,7 @@ void DepthCompletionNodelet::create_pipeline() {
     NODELET_WARN("device '%s' is not available: falling back to the CPU (allow_cpu_fallback)", p.device.c_str());
     p.device = "cpu";
     if (p.precision == "fp16") p.precision = "fp32";
+    p.cuda_graphs = false;  // CUDA only
   }
   if (!p.weights.empty() && !std::filesystem::exists(p.weights)) {
     throw endoddc::io::ConfigError("parameter 'weights': file '" + p.weights + "' does not exist");
@@ -85,6 +86,7 @@ void DepthCompletionNodelet::create_pipeline() {
   device_name_ = pipeline_->device().str();
   monitor_.emplace(p.self_check.warn_after_frames);
   sampling_text_ = endoddc::pipeline::describe_sampling(pipeline_->model_options());
+  graph_text_ = pipeline_->graph_status();
   stored_diffusion_ = pipeline_->stored_diffusion();
   NODELET_INFO("model %s on %s (%s), network %lldx%lld, diffusion %s, self-check %s", pipeline_->model_name().c_str(),
                device_name_.c_str(), p.precision.c_str(), static_cast<long long>(pipeline_->network_width()),
@@ -286,6 +288,11 @@ void DepthCompletionNodelet::publish(const FrameInput& frame, const endoddc::pip
   {
     std::lock_guard<std::mutex> lock(state_mutex_);
     output = output_;
+    if (graph_text_ != pipeline_->graph_status()) {
+      graph_text_ = pipeline_->graph_status();
+      // Once per change: a capture that failed runs eagerly from then on, and says why.
+      NODELET_INFO("CUDA graphs: %s", graph_text_.c_str());
+    }
     monitor_->add(result.self_check);
     worse_in_a_row = monitor_->worse_in_a_row();
     ++counters_.processed;
@@ -384,6 +391,7 @@ void DepthCompletionNodelet::produce_diagnostics(diagnostic_updater::DiagnosticS
   status.add("device", device_name_);
   status.add("model", pipeline_->model_name());
   status.add("diffusion", sampling_text_);
+  status.add("cuda_graphs", graph_text_);
   status.add("rate_hz", rate_hz_);
   status.add("latency_ms", last_latency_ms_);
   status.add("frames_received", counters_.received);

@@ -24,8 +24,16 @@ int main(int argc, char** argv) {
   app.add_option("--threads", config.threads, "intra-op threads (0 = libtorch default)");
   app.add_option("--sparse-points", config.sparse_points, "valid sparse samples per frame");
   endoddc::tools::add_sampling_flags(app, config.sampling);
+  app.add_flag("--cuda-graphs", config.cuda_graphs, "replay the network as a CUDA graph (CUDA only)");
+  app.add_option("--channels-last", config.channels_last,
+                 "network stages in channels-last memory format, comma-separated: backbone,gru,diffusion,spn")
+      ->delimiter(',');
+  bool no_stage_timing = false;
+  app.add_flag("--no-stage-timing", no_stage_timing,
+               "time only the whole frame (no device synchronisation at every stage boundary)");
   app.add_flag("--json", json, "print JSON instead of a table");
   CLI11_PARSE(app, argc, argv);
+  config.stage_timing = !no_stage_timing;
   return endoddc::tools::run_tool("endoddc_bench", [&] {
     const auto result = endoddc::tools::run_latency_benchmark(config);
     std::cout << (json ? endoddc::tools::benchmark_to_json(result) + "\n" : endoddc::tools::benchmark_to_text(result));

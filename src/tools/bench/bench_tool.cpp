@@ -1,5 +1,6 @@
 #include "bench/bench_tool.h"
 
+#include <algorithm>
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -50,6 +51,9 @@ BenchmarkResult run_latency_benchmark(const BenchmarkConfig& config) {
   options.network_height = config.network_height;  // 0: the model's own input size
   options.network_width = config.network_width;
   options.sampling = config.sampling;
+  options.cuda_graphs = config.cuda_graphs;
+  options.channels_last = config.channels_last;
+  options.stage_timing = config.stage_timing;
   torch::manual_seed(0);  // random weights, when no weights file is given, are the same every run
   pipeline::CompletionPipeline completion(options);
 
@@ -63,14 +67,17 @@ BenchmarkResult run_latency_benchmark(const BenchmarkConfig& config) {
   pipeline::reset_device_peak_memory(completion.device());  // the weights stay counted
   std::array<std::vector<double>, pipeline::kPipelineStageCount> stage_ms;
   std::vector<double> total_ms;
-  for (int64_t i = 0; i < config.warmup + config.iters; ++i) {
+  // The first frame of a graphed pipeline captures the graph: never one of the measured frames.
+  const int64_t warmup = config.cuda_graphs ? std::max<int64_t>(config.warmup, 1) : config.warmup;
+  for (int64_t i = 0; i < warmup + config.iters; ++i) {
     const auto out = completion.complete(frame);
-    if (i < config.warmup) continue;
+    if (i < warmup) continue;
     total_ms.push_back(out.timings.total_ms);
     for (std::size_t s = 0; s < pipeline::kPipelineStageCount; ++s) stage_ms[s].push_back(out.timings.stage_ms[s]);
   }
   for (std::size_t s = 0; s < pipeline::kPipelineStageCount; ++s) result.stages[s] = eval::summarize_latency(stage_ms[s]);
   result.total = eval::summarize_latency(total_ms);
+  result.graphs = completion.graph_status();
   result.peak_host_memory_mb = pipeline::peak_host_memory_mb();
   result.peak_device_memory_mb = pipeline::device_peak_memory_mb(completion.device());
   return result;
@@ -84,6 +91,9 @@ std::string benchmark_to_json(const BenchmarkResult& r) {
   j["device"] = r.device_name;
   j["sampling"] = r.sampling;
   j["precision"] = r.config.precision;
+  j["cuda_graphs"] = r.graphs;
+  j["channels_last"] = r.config.channels_last;
+  j["stage_timing"] = r.config.stage_timing;
   j["iters"] = r.config.iters;
   j["warmup"] = r.config.warmup;
   j["threads"] = torch::get_num_threads();
@@ -107,6 +117,9 @@ std::string benchmark_to_text(const BenchmarkResult& r) {
       << r.device_name << ", " << r.config.precision << ", " << torch::get_num_threads() << " threads, "
       << r.config.iters << " iterations after " << r.config.warmup << " warm-up\n";
   out << "  diffusion: " << r.sampling << "\n";
+  out << "  CUDA graphs: " << r.graphs << "; channels-last stages: ";
+  for (const auto& stage : r.config.channels_last) out << stage << (&stage == &r.config.channels_last.back() ? "" : ", ");
+  out << (r.config.channels_last.empty() ? "none" : "") << (r.config.stage_timing ? "" : "; stages not timed") << "\n";
   out << std::fixed << std::setprecision(2);
   out << "  stage         median ms      p90 ms\n";
   for (std::size_t s = 0; s < pipeline::kPipelineStageCount; ++s) {

@@ -6,6 +6,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "endoddc/eval/latency_stats.h"
 #include "endoddc/pipeline/diffusion_sampling.h"
@@ -27,6 +28,9 @@ struct BenchmarkConfig {
   int64_t threads = 0;  ///< intra-op threads; 0 keeps libtorch's default
   int64_t sparse_points = 500;
   pipeline::DiffusionSampling sampling;  ///< the diffusion schedule (default: the model's)
+  bool cuda_graphs = false;               ///< replay a CUDA graph (the first warm-up frame captures it)
+  std::vector<std::string> channels_last;  ///< network stages in NHWC (pipeline/memory_format.h)
+  bool stage_timing = true;  ///< per-stage times (a GPU synchronises at every stage boundary)
 };
 
 struct BenchmarkResult {
@@ -34,6 +38,7 @@ struct BenchmarkResult {
   std::string model_name;
   std::string device_name;
   std::string sampling;  ///< the diffusion schedule that ran (describe_sampling)
+  std::string graphs;    ///< CompletionPipeline::graph_status() after the run
   std::array<eval::LatencyStats, pipeline::kPipelineStageCount> stages;
   eval::LatencyStats total;
   double peak_host_memory_mb = 0;     ///< peak resident set size of the process
