@@ -11,6 +11,9 @@
 # Results go to ${OUT:-build-cuda/gpu_check}: environment.txt, cuda_tests.txt, bench.jsonl (one JSON
 # object per run) and summary.txt (the table for the README).
 #   scripts/gpu_check.sh        (about 6 minutes on 16 cores, most of it the build)
+# A dry run of the plumbing on a machine without a GPU: ENDODDC_BENCH_DEVICE=cpu
+# ENDODDC_BENCH_PRESET=tiny ENDODDC_BENCH_ITERS=2 ENDODDC_BENCH_WARMUP=1 (the graph runs then
+# fail with their reason, as they should).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 out="${OUT:-$root/build-cuda/gpu_check}"
@@ -40,7 +43,7 @@ echo "built after $(($(date +%s) - started)) s"
 for t in "${tests[@]}"; do
   filter='*_CUDA*'
   # The fixed noise a graph holds, and the pipeline's own CPU tests, against this libtorch.
-  [ "$t" = endoddc_behaviour_test ] && filter='*DiffusionNoise*'
+  [ "$t" = endoddc_behaviour_test ] && filter='*DiffusionNoise*:*OnTheHost*'
   [ "$t" = completion_pipeline_test ] && filter='*'
   echo "== $t ($filter)" >>"$out/cuda_tests.txt"
   "$bin/$t" --gtest_filter="$filter" >>"$out/cuda_tests.txt" 2>&1 || echo "FAILED: $t" | tee -a "$out/cuda_tests.txt"
@@ -51,8 +54,9 @@ echo "tests done after $(($(date +%s) - started)) s"
 bench() {  # bench LABEL ARGS...: one line of bench.jsonl
   local label="$1"
   shift
-  if "$build/endoddc_bench" --height 256 --width 320 --device cuda --iters "${ENDODDC_BENCH_ITERS:-40}" \
-      --warmup 8 --json "$@" >"$out/run.json" 2>"$out/run.err"; then
+  if "$build/endoddc_bench" --height 256 --width 320 --device "${ENDODDC_BENCH_DEVICE:-cuda}" \
+      --iters "${ENDODDC_BENCH_ITERS:-40}" --warmup "${ENDODDC_BENCH_WARMUP:-8}" --json "$@" \
+      >"$out/run.json" 2>"$out/run.err"; then
     "$python" -c 'import json,sys; d=json.load(open(sys.argv[1])); d["label"]=sys.argv[2]; print(json.dumps(d))' \
       "$out/run.json" "$label" >>"$out/bench.jsonl"
   else
@@ -60,18 +64,19 @@ bench() {  # bench LABEL ARGS...: one line of bench.jsonl
   fi
 }
 : >"$out/bench.jsonl"
+preset="${ENDODDC_BENCH_PRESET:-paper}"
 reference=(--sampling-steps 20 --timestep-spacing leading)
 few=(--sampling-steps 2 --timestep-spacing trailing)
 for precision in fp32 bf16; do
-  bench "paper $precision eager, 20 steps, stages" --preset paper --dtype $precision "${reference[@]}"
-  bench "paper $precision eager, 2 steps, stages" --preset paper --dtype $precision "${few[@]}"
-  bench "paper $precision eager, 20 steps" --preset paper --dtype $precision "${reference[@]}" --no-stage-timing
-  bench "paper $precision eager, 2 steps" --preset paper --dtype $precision "${few[@]}" --no-stage-timing
-  bench "paper $precision graph, 20 steps" --preset paper --dtype $precision "${reference[@]}" --cuda-graphs --no-stage-timing
-  bench "paper $precision graph, 2 steps" --preset paper --dtype $precision "${few[@]}" --cuda-graphs --no-stage-timing
+  bench "$preset $precision eager, 20 steps, stages" --preset "$preset" --dtype $precision "${reference[@]}"
+  bench "$preset $precision eager, 2 steps, stages" --preset "$preset" --dtype $precision "${few[@]}"
+  bench "$preset $precision eager, 20 steps" --preset "$preset" --dtype $precision "${reference[@]}" --no-stage-timing
+  bench "$preset $precision eager, 2 steps" --preset "$preset" --dtype $precision "${few[@]}" --no-stage-timing
+  bench "$preset $precision graph, 20 steps" --preset "$preset" --dtype $precision "${reference[@]}" --cuda-graphs --no-stage-timing
+  bench "$preset $precision graph, 2 steps" --preset "$preset" --dtype $precision "${few[@]}" --cuda-graphs --no-stage-timing
 done
 for stages in backbone gru diffusion spn backbone,gru,diffusion,spn; do
-  bench "paper bf16 eager, 2 steps, stages, channels-last $stages" --preset paper --dtype bf16 "${few[@]}" \
+  bench "$preset bf16 eager, 2 steps, stages, channels-last $stages" --preset "$preset" --dtype bf16 "${few[@]}" \
     --channels-last "$stages"
 done
 bench "shipped bf16 graph" --dtype bf16 --cuda-graphs --no-stage-timing
@@ -82,12 +87,12 @@ rm -f "$out/run.json" "$out/run.err"
 import json, sys
 rows = [json.loads(line) for line in open(sys.argv[1]) if line.strip()]
 stages = ["preprocess", "backbone", "gru", "diffusion", "upsample", "spn", "postprocess"]
-print("| run | total median / p90 ms | " + " | ".join(stages) + " | peak GPU MB |")
-print("|---|---:|" + "---:|" * len(stages) + "---:|")
+print("| run | total median / p90 ms | " + " | ".join(stages) + " | peak GPU MB | CUDA graphs |")
+print("|---|---:|" + "---:|" * len(stages) + "---:|---|")
 for r in rows:
     cells = [f'{r.get(s + "_ms_median", 0):.2f}' for s in stages]
     print(f'| {r["label"]} | {r["total_ms_median"]:.2f} / {r["total_ms_p90"]:.2f} | ' + " | ".join(cells) +
-          f' | {r.get("peak_device_memory_mb", -1):.0f} |')
+          f' | {r.get("peak_device_memory_mb", -1):.0f} | {r.get("cuda_graphs", "")} |')
 EOF
 cat "$out/summary.txt"
 echo "gpu check done after $(($(date +%s) - started)) s"

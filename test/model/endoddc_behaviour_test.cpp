@@ -1,7 +1,13 @@
 // Behaviour of the assembled model: determinism, input sizes, switches, the paper-size forward.
 #include <gtest/gtest.h>
 
+#include <ATen/record_function.h>
+
+#include <algorithm>
 #include <array>
+#include <set>
+#include <string>
+#include <vector>
 
 #include "endoddc/model/endoddc.h"
 
@@ -62,6 +68,69 @@ TEST(EndoDdcBehaviour, TheDiffusionNoiseIsTheDrawInferMakes) {
     EXPECT_FALSE(torch::equal(model->infer(in.rgb, in.sparse_mm).depth_mm,
                               model->infer(in.rgb, in.sparse_mm, fixed).depth_mm));
   }
+}
+
+// Records the operators that read tensor values on the host (what a CUDA graph cannot contain:
+// a host sync or a data-dependent shape), with the operators they were called from.
+class HostReadRecorder {
+ public:
+  HostReadRecorder() : handle_(at::addThreadLocalCallback(at::RecordFunctionCallback(&enter, &leave))) {
+    active_ = this;
+  }
+  ~HostReadRecorder() {
+    at::removeCallback(handle_);
+    active_ = nullptr;
+  }
+  const std::vector<std::string>& reads() const { return reads_; }
+
+ private:
+  static std::unique_ptr<at::ObserverContext> enter(const at::RecordFunction& fn) {
+    if (active_ == nullptr) return nullptr;
+    const std::string name = fn.name();
+    static const std::set<std::string> host_reads{"aten::item",          "aten::_local_scalar_dense",
+                                                  "aten::is_nonzero",    "aten::nonzero",
+                                                  "aten::masked_select", "aten::_unique2",
+                                                  "aten::unique_dim",    "aten::equal"};
+    // ATen range-checks quantile levels on the host only for CPU inputs, to spare other devices the
+    // sync; that read does not happen on a GPU.
+    const bool cpu_only_check = std::count(active_->stack_.begin(), active_->stack_.end(), "aten::quantile") > 0;
+    // One read is one entry: item() calls _local_scalar_dense.
+    const bool inside_a_read = std::any_of(active_->stack_.begin(), active_->stack_.end(),
+                                           [](const std::string& op) { return host_reads.count(op) > 0; });
+    if (host_reads.count(name) > 0 && !cpu_only_check && !inside_a_read) {
+      std::string where = name;
+      for (auto it = active_->stack_.rbegin(); it != active_->stack_.rend(); ++it) where += " < " + *it;
+      active_->reads_.push_back(where);
+    }
+    active_->stack_.push_back(name);
+    return nullptr;
+  }
+  static void leave(const at::RecordFunction&, at::ObserverContext*) {
+    if (active_ != nullptr && !active_->stack_.empty()) active_->stack_.pop_back();
+  }
+
+  static thread_local HostReadRecorder* active_;
+  at::CallbackHandle handle_;
+  std::vector<std::string> stack_;
+  std::vector<std::string> reads_;
+};
+thread_local HostReadRecorder* HostReadRecorder::active_ = nullptr;
+
+TEST(EndoDdcBehaviour, InferenceWithFixedNoiseReadsNoTensorValueOnTheHost) {
+  {
+    // The recorder sees a read: this test can fail.
+    HostReadRecorder recorder;
+    (void)torch::ones({3}).sum().item<float>();
+    (void)torch::nonzero(torch::ones({3}));
+    EXPECT_EQ(recorder.reads().size(), 2u);
+  }
+  auto model = make_model(preset("tiny"));
+  const auto in = make_inputs(64, 80);
+  ForwardOptions fixed;
+  fixed.x_T = model->diffusion_noise(1, 64, 80, in.rgb.options());
+  HostReadRecorder recorder;
+  (void)model->infer(in.rgb, in.sparse_mm, fixed);
+  for (const auto& read : recorder.reads()) ADD_FAILURE() << "host read in the inference: " << read;
 }
 
 TEST(EndoDdcBehaviour, WorksAtPaperAndReferenceSizesInBothGrids) {

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "endoddc/model/endoddc.h"
+#include "support/tf32_off.h"
 
 namespace endoddc::model {
 namespace {
@@ -12,8 +13,7 @@ namespace {
 TEST(EndoDdcDevice, InferenceAgreesWithCpu_CUDA) {
   if (!torch::cuda::is_available()) GTEST_SKIP() << "no CUDA device";
   // Compare float32 with float32: TF32 tensor-core math would round far more coarsely.
-  at::globalContext().setAllowTF32CuDNN(false);
-  at::globalContext().setAllowTF32CuBLAS(false);
+  const test::Tf32Off true_fp32;
   torch::manual_seed(5);
   auto options = preset("small");
   EndoDdc model(options);
@@ -39,9 +39,7 @@ TEST(EndoDdcDevice, InferenceAgreesWithCpu_CUDA) {
 // before it).
 TEST(EndoDdcDevice, PaperPresetAgreesWithCpuInFp32_CUDA) {
   if (!torch::cuda::is_available()) GTEST_SKIP() << "no CUDA device";
-  const bool tf32_cudnn = at::globalContext().allowTF32CuDNN(), tf32_cublas = at::globalContext().allowTF32CuBLAS();
-  at::globalContext().setAllowTF32CuDNN(false);
-  at::globalContext().setAllowTF32CuBLAS(false);
+  const test::Tf32Off true_fp32;
   torch::manual_seed(6);
   EndoDdc model(preset("paper"));
   model->eval();
@@ -66,8 +64,6 @@ TEST(EndoDdcDevice, PaperPresetAgreesWithCpuInFp32_CUDA) {
   expect_close(cuda.gru_depth, cpu.gru_depth, 1e-4, "GRU depth");
   expect_close(cuda.diffusion_depth, cpu.diffusion_depth, 2e-3, "diffusion depth");
   expect_close(cuda.depth_mm, cpu.depth_mm, 2e-3, "depth");
-  at::globalContext().setAllowTF32CuDNN(tf32_cudnn);
-  at::globalContext().setAllowTF32CuBLAS(tf32_cublas);
 }
 
 }  // namespace

@@ -8,18 +8,22 @@
 
 #include "endoddc/pipeline/completion_pipeline.h"
 #include "pipeline/rendered_frame.h"
+#include "support/tf32_off.h"
 
 namespace endoddc::pipeline {
 namespace {
 
-// Random weights of `preset` (the same for every call), with a spread in the coarse depth as a
-// trained model has (an untrained ReLU head is near zero).
-model::EndoDdc random_model(const std::string& preset) {
+// Random weights of `preset` (the same for every call) on `device`, with a spread in the coarse
+// depth as a trained model has (an untrained ReLU head is near zero).
+model::EndoDdc random_model(const std::string& preset, torch::Device device = torch::kCPU) {
   torch::manual_seed(11);
   model::EndoDdc model(model::preset(preset));
-  torch::NoGradGuard no_grad;
-  model->named_parameters()["backbone.dep_dec0.0.bias"].fill_(30.0);
+  {
+    torch::NoGradGuard no_grad;
+    model->named_parameters()["backbone.dep_dec0.0.bias"].fill_(30.0);
+  }
   model->eval();
+  model->to(device);
   return model;
 }
 
@@ -61,7 +65,7 @@ TEST(GraphedInference, DdimWithHostNoiseAtEveryStepIsRefused_CUDA) {
   model->to(torch::kCUDA);
   const auto why = graph_capture_obstacle(model, torch::Device(torch::kCUDA));
   EXPECT_NE(why.find("eta"), std::string::npos) << why;
-  EXPECT_TRUE(graph_capture_obstacle(random_model("tiny"), torch::Device(torch::kCUDA)).empty());
+  EXPECT_TRUE(graph_capture_obstacle(random_model("tiny", torch::kCUDA), torch::Device(torch::kCUDA)).empty());
 }
 
 // The paper preset at 256x320, fp32 and bf16: the replayed graph gives the eager depth for the
@@ -71,8 +75,10 @@ TEST(GraphedInference, ReplayEqualsEagerForEveryFrame_CUDA) {
   if (!torch::cuda::is_available()) GTEST_SKIP() << "no CUDA device";
   const auto a = render_frame(256, 320, 500, 3).input, b = render_frame(256, 320, 500, 4).input;
   for (const std::string precision : {"fp32", "bf16"}) {
-    CompletionPipeline eager(random_model("paper"), cuda_options(precision, false));
-    CompletionPipeline graphed(random_model("paper"), cuda_options(precision, true));
+    // A wrapped model stays on its own device: both are put on the GPU first.
+    CompletionPipeline eager(random_model("paper", torch::kCUDA), cuda_options(precision, false));
+    CompletionPipeline graphed(random_model("paper", torch::kCUDA), cuda_options(precision, true));
+    ASSERT_TRUE(graphed.device().is_cuda());
     EXPECT_EQ(graphed.graph_status().rfind("not captured", 0), 0u) << graphed.graph_status();
     const auto eager_a = eager.complete(a), eager_b = eager.complete(b);
     const auto graph_a = graphed.complete(a);
@@ -101,8 +107,7 @@ TEST(GraphedInference, ReplayEqualsEagerForEveryFrame_CUDA) {
 
 TEST(GraphedInference, OtherSizesAreNotReplayed_CUDA) {
   if (!torch::cuda::is_available()) GTEST_SKIP() << "no CUDA device";
-  auto model = random_model("small");
-  model->to(torch::kCUDA);
+  auto model = random_model("small", torch::kCUDA);
   GraphedInference graph(model, torch::Device(torch::kCUDA), Precision::kFp32, 1, 128, 160);
   EXPECT_TRUE(graph.matches(1, 128, 160));
   EXPECT_FALSE(graph.matches(1, 256, 320));
@@ -115,6 +120,30 @@ TEST(GraphedInference, OtherSizesAreNotReplayed_CUDA) {
   const auto replayed = graph.run(rgb, sparse).clone();
   const auto eager = model->infer(rgb, sparse).depth_mm;
   EXPECT_LE((replayed - eager).abs().max().item<double>(), 1e-3);
+}
+
+// Channels-last on every stage with a graph on top: the eager NCHW depth, within the float32
+// rounding of other convolution kernels (as ChannelsLastStagesGiveTheSameDepth on the CPU).
+TEST(GraphedInference, ChannelsLastUnderAGraphGivesTheEagerDepth_CUDA) {
+  if (!torch::cuda::is_available()) GTEST_SKIP() << "no CUDA device";
+  const test::Tf32Off true_fp32;
+  const auto frame = render_frame(256, 320, 500, 5).input;
+  auto options = cuda_options("fp32", false);
+  options.model = "small";
+  torch::manual_seed(11);
+  CompletionPipeline plain(options);
+  options.cuda_graphs = true;
+  options.channels_last = {"backbone", "gru", "diffusion", "spn"};
+  torch::manual_seed(11);
+  CompletionPipeline fast(options);
+  for (auto* pipeline : {&plain, &fast}) {
+    torch::NoGradGuard no_grad;
+    pipeline->model()->named_parameters()["backbone.dep_dec0.0.bias"].fill_(30.0);
+  }
+  const auto reference = plain.complete(frame), out = fast.complete(frame);
+  ASSERT_TRUE(out.graph_replayed) << fast.graph_status();
+  const double scale = std::max(1.0, reference.depth_mm.abs().max().item<double>());
+  EXPECT_LE(max_difference(out, reference), 2e-3 * scale);
 }
 
 }  // namespace

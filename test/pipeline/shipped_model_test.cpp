@@ -15,6 +15,7 @@
 #include "endoddc/data/sparse_sampling.h"
 #include "endoddc/data/synthetic_colon.h"
 #include "endoddc/pipeline/completion_pipeline.h"
+#include "support/tf32_off.h"
 
 namespace endoddc::pipeline {
 namespace {
@@ -177,12 +178,8 @@ TEST(ShippedModel, Bf16AddsAtMostAFractionOfAMillimetre) {
 TEST(ShippedModel, ReducedPrecisionAddsAtMostAFractionOfAMillimetre_CUDA) {
   if (!torch::cuda::is_available()) GTEST_SKIP() << "no CUDA device";
   // The fp32 reference in true float32 (TF32 convolutions would themselves round to 10 bits).
-  const bool tf32_cudnn = at::globalContext().allowTF32CuDNN(), tf32_cublas = at::globalContext().allowTF32CuBLAS();
-  at::globalContext().setAllowTF32CuDNN(false);
-  at::globalContext().setAllowTF32CuBLAS(false);
+  const test::Tf32Off true_fp32;
   for (const std::string precision : {"bf16", "fp16"}) expect_within_tolerance(precision_gap("cuda", precision), precision);
-  at::globalContext().setAllowTF32CuDNN(tf32_cudnn);
-  at::globalContext().setAllowTF32CuBLAS(tf32_cublas);
 }
 
 }  // namespace

@@ -85,7 +85,7 @@ struct PipelineOptions {
   /// capture fails runs eagerly (graph_status() says why).
   bool cuda_graphs = false;
   /// cuDNN times its algorithms for every new shape and keeps the fastest (process-wide; false
-  /// leaves libtorch's setting alone). CUDA only.
+  /// leaves libtorch's setting alone, and so does a pipeline wrapping a model). CUDA only.
   bool cudnn_benchmark = true;
   /// Network stages run in channels-last (NHWC) memory format: any of backbone, gru, diffusion, spn
   /// (memory_format.h). Models the pipeline loads itself only.
@@ -133,7 +133,8 @@ class CompletionPipeline {
   /// io::TensorFileError / io::WeightsError for an unusable weights file.
   explicit CompletionPipeline(const PipelineOptions& options);
   /// Wraps a model built elsewhere (the trainer's validation, tests); the model is put in eval mode
-  /// for each call and its previous mode restored.
+  /// for each call and its previous mode restored. It runs where its owner put it: options.device
+  /// is not used, and neither are channels_last (an error) and cudnn_benchmark.
   CompletionPipeline(model::EndoDdc model, const PipelineOptions& options);
 
   /// Completes one frame. Throws InputError for a frame it cannot use (the pipeline stays usable).

@@ -190,6 +190,9 @@ CompletionPipeline::CompletionPipeline(const PipelineOptions& options) : options
   }
   model_->eval();
   apply_channels_last(model_, options_.channels_last);
+  // Process-wide, so only a pipeline that owns its model turns it on: a wrapped model's owner (the
+  // trainer) keeps libtorch's setting and its reproducibility.
+  if (device_.is_cuda() && options_.cudnn_benchmark) at::globalContext().setBenchmarkCuDNN(true);
   configure();
 }
 
@@ -230,7 +233,6 @@ void CompletionPipeline::configure() {
     const auto obstacle = graph_capture_obstacle(model_, device_);
     if (!obstacle.empty()) throw io::ConfigError("pipeline option 'cuda_graphs': " + obstacle);
   }
-  if (device_.is_cuda() && options_.cudnn_benchmark) at::globalContext().setBenchmarkCuDNN(true);
   stored_diffusion_ = model_->options().diffusion;
   apply_sampling(model_, stored_diffusion_, options_.sampling);
   if (options_.threads > 0) torch::set_num_threads(static_cast<int>(options_.threads));

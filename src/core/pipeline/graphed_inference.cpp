@@ -60,7 +60,9 @@ class AutocastCacheOff {
   bool was_enabled_;
 };
 
-// Ends a capture that an exception interrupted, so the stream is usable again.
+// Ends a capture that an exception interrupted, so the stream is usable again. The CUDAGraph's own
+// reset (at its destruction) then returns its memory pool; libtorch 2.x's CUDAGraph handles a
+// capture abandoned that way, which the CUDA build requires anyway.
 void abandon_capture(cudaStream_t stream) {
   cudaStreamCaptureStatus status = cudaStreamCaptureStatusNone;
   if (cudaStreamIsCapturing(stream, &status) == cudaSuccess && status != cudaStreamCaptureStatusNone) {
@@ -83,21 +85,22 @@ GraphedInference::GraphedInference(model::EndoDdc model, const torch::Device& de
   state->batch = batch;
   state->height = height;
   state->width = width;
-  const auto on_device = torch::TensorOptions().device(device).dtype(torch::kFloat);
-  state->rgb = torch::zeros({batch, 3, height, width}, on_device);
-  // A sample every 8 pixels: the warm-up and the capture see a map like a real one.
-  state->sparse_mm = torch::zeros({batch, 1, height, width}, on_device);
-  state->sparse_mm.slice(2, 0, height, 8).slice(3, 0, width, 8).fill_(40.0);
-  model::ForwardOptions forward;
-  if (model->options().use_diffusion) {
-    state->noise = model->diffusion_noise(batch, height, width, on_device);
-    forward.x_T = state->noise;
-  }
-
   const c10::cuda::CUDAGuard device_guard(device);
-  auto side = c10::cuda::getStreamFromPool(/*isHighPriority=*/false, device.index());
   const AutocastCacheOff cache_off;
+  // Everything that can fail is inside: the caller must learn that capture is impossible (and run
+  // eagerly from then on), not retry it at every frame.
   try {
+    const auto on_device = torch::TensorOptions().device(device).dtype(torch::kFloat);
+    state->rgb = torch::zeros({batch, 3, height, width}, on_device);
+    // A sample every 8 pixels: the warm-up and the capture see a map like a real one.
+    state->sparse_mm = torch::zeros({batch, 1, height, width}, on_device);
+    state->sparse_mm.slice(2, 0, height, 8).slice(3, 0, width, 8).fill_(40.0);
+    model::ForwardOptions forward;
+    if (model->options().use_diffusion) {
+      state->noise = model->diffusion_noise(batch, height, width, on_device);
+      forward.x_T = state->noise;
+    }
+    auto side = c10::cuda::getStreamFromPool(/*isHighPriority=*/false, device.index());
     // The static buffers were filled on the current stream; the side stream must see them.
     torch::cuda::synchronize(device.index());
     {
