@@ -15,10 +15,8 @@
 
 namespace endoddc::pipeline {
 
-/// The stages channels_last can convert: "backbone", "gru", "diffusion", "spn".
-const std::vector<std::string>& channels_last_stages();
-
-/// Throws io::ConfigError for an unknown or repeated stage name.
+/// Throws io::ConfigError for a stage name other than "backbone", "gru", "diffusion" and "spn", or a
+/// repeated one.
 void check_channels_last_stages(const std::vector<std::string>& stages);
 
 /// Puts the 4-D weights of those stages' modules in channels-last format, in place (values and

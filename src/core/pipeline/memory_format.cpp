@@ -1,7 +1,5 @@
 #include "endoddc/pipeline/memory_format.h"
 
-#include <algorithm>
-#include <map>
 #include <set>
 
 #include "endoddc/io/config_error.h"
@@ -9,31 +7,37 @@
 namespace endoddc::pipeline {
 namespace {
 
-// The modules of EndoDdc (their registered names) that each stage runs. Upsampling has no weights:
-// its mask comes from the depth GRU.
-const std::map<std::string, std::vector<std::string>>& stage_modules() {
-  static const std::map<std::string, std::vector<std::string>> modules{
+struct StageModules {
+  const char* stage;
+  std::vector<std::string> modules;  // EndoDdc's registered children that the stage runs
+};
+
+// In the order the network runs them. Upsampling has no weights: its mask comes from the depth GRU.
+const std::vector<StageModules>& stage_modules() {
+  static const std::vector<StageModules> table{
       {"backbone", {"backbone"}},
       {"gru", {"update_block", "update_depth"}},
       {"diffusion", {"lrdm"}},
       {"spn", {"prop_layer"}},
   };
-  return modules;
+  return table;
+}
+
+const StageModules* find_stage(const std::string& stage) {
+  for (const auto& entry : stage_modules()) {
+    if (stage == entry.stage) return &entry;
+  }
+  return nullptr;
 }
 
 }  // namespace
 
-const std::vector<std::string>& channels_last_stages() {
-  static const std::vector<std::string> stages{"backbone", "gru", "diffusion", "spn"};
-  return stages;
-}
-
 void check_channels_last_stages(const std::vector<std::string>& stages) {
   std::set<std::string> seen;
   for (const auto& stage : stages) {
-    if (stage_modules().count(stage) == 0) {
+    if (find_stage(stage) == nullptr) {
       std::string known;
-      for (const auto& name : channels_last_stages()) known += (known.empty() ? "" : ", ") + name;
+      for (const auto& entry : stage_modules()) known += (known.empty() ? "" : ", ") + std::string(entry.stage);
       throw io::ConfigError("unknown stage '" + stage + "' (one of " + known + ")");
     }
     if (!seen.insert(stage).second) throw io::ConfigError("stage '" + stage + "' is listed twice");
@@ -46,7 +50,7 @@ void apply_channels_last(model::EndoDdc& model, const std::vector<std::string>& 
   const auto children = model->named_children();
   torch::NoGradGuard no_grad;
   for (const auto& stage : stages) {
-    for (const auto& name : stage_modules().at(stage)) {
+    for (const auto& name : find_stage(stage)->modules) {
       const auto* child = children.find(name);
       TORCH_CHECK(child != nullptr, "apply_channels_last: the model has no module '", name, "'");
       for (auto& parameter : (*child)->parameters()) {

@@ -288,8 +288,9 @@ void DepthCompletionNodelet::publish(const FrameInput& frame, const endoddc::pip
   {
     std::lock_guard<std::mutex> lock(state_mutex_);
     output = output_;
-    if (graph_text_ != pipeline_->graph_status()) {
-      graph_text_ = pipeline_->graph_status();
+    auto graph_text = pipeline_->graph_status();
+    if (graph_text != graph_text_) {
+      graph_text_ = std::move(graph_text);
       // Once per change: a capture that failed runs eagerly from then on, and says why.
       NODELET_INFO("CUDA graphs: %s", graph_text_.c_str());
     }

@@ -117,9 +117,10 @@ std::string benchmark_to_text(const BenchmarkResult& r) {
       << r.device_name << ", " << r.config.precision << ", " << torch::get_num_threads() << " threads, "
       << r.config.iters << " iterations after " << r.config.warmup << " warm-up\n";
   out << "  diffusion: " << r.sampling << "\n";
-  out << "  CUDA graphs: " << r.graphs << "; channels-last stages: ";
-  for (const auto& stage : r.config.channels_last) out << stage << (&stage == &r.config.channels_last.back() ? "" : ", ");
-  out << (r.config.channels_last.empty() ? "none" : "") << (r.config.stage_timing ? "" : "; stages not timed") << "\n";
+  std::string stages;
+  for (const auto& stage : r.config.channels_last) stages += (stages.empty() ? "" : ", ") + stage;
+  out << "  CUDA graphs: " << r.graphs << "; channels-last stages: " << (stages.empty() ? "none" : stages)
+      << (r.config.stage_timing ? "" : "; stages not timed") << "\n";
   out << std::fixed << std::setprecision(2);
   out << "  stage         median ms      p90 ms\n";
   for (std::size_t s = 0; s < pipeline::kPipelineStageCount; ++s) {
