@@ -8,6 +8,11 @@ pipeline:
   fit: crop            # crop | pad: how a frame of another aspect ratio meets the network size
   min_depth_mm: 0.5
   max_depth_mm: 150
+  sample_correction:   # after the network, at the camera's resolution: the depth follows the samples
+    enabled: true      # (pipeline/sample_correction.h; README "Sensors and densities")
+    outlier_mm: 3.0    # a sample whose residual disagrees with its neighbours' by more than
+    outlier_relative: 0.1  # max(3 mm, 10 % of its depth, 8 x the frame's median disagreement)
+    outlier_spread: 8.0    # is an outlier and ignored
   self_check:          # hold out a tenth of the sparse points and compare with nearest fill there
     enabled: true
     holdout_fraction: 0.1

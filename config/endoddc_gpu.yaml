@@ -9,5 +9,10 @@ pipeline:
   cuda_graphs: true
   cudnn_benchmark: true
   stage_timing: false  # the network is one graph replay: there are no stages to time
+  sample_correction:   # after the network, at the camera's resolution: the depth follows the samples
+    enabled: true      # (pipeline/sample_correction.h; README "Sensors and densities")
+    outlier_mm: 3.0    # a sample whose residual disagrees with its neighbours' by more than
+    outlier_relative: 0.1  # max(3 mm, 10 % of its depth, 8 x the frame's median disagreement)
+    outlier_spread: 8.0    # is an outlier and ignored
   self_check:
     enabled: true

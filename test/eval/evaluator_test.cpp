@@ -20,6 +20,7 @@
 #include "endoddc/data/baselines.h"
 #include "endoddc/data/data_error.h"
 #include "endoddc/data/random.h"
+#include "endoddc/data/sensor_range.h"
 #include "endoddc/data/sparse_sampling.h"
 #include "endoddc/data/synthetic_colon_dataset.h"
 #include "endoddc/data/synthetic_writer.h"
@@ -402,6 +403,39 @@ TEST(Sweep, WritesOneBlockPerCountAndMorePointsHelpTheNearestBaseline) {
   EXPECT_EQ(result.main.panel_files.size(), 1u);
 }
 
+// A named sensor pattern gives every method the same samples: the pattern's own pixels (a ToF grid
+// here, rows x cols of them), for the main run and for each count of the sweep.
+TEST(Sweep, EveryCountOfAPatternIsMeasuredWithThatPattern) {
+  auto options = options_with({"nearest"}, 48);
+  options.sensor.pattern = data::SparsePattern::kGrid;
+  const auto result = run_sweep(tiny_pipeline(), options, [] { return synthetic_source(2); }, {48, 400});
+  ASSERT_EQ(result.sweep.size(), 2u);
+  EXPECT_EQ(result.main.pattern, "grid");
+  for (size_t k = 0; k < result.sweep.size(); ++k) {
+    const auto& point = result.sweep[k];
+    const auto sensor = data::sensor_for_count(options.sensor, point.points, kHeight, kWidth);
+    EXPECT_EQ(point.summary.pattern, "grid");
+    for (int64_t i = 0; i < 2; ++i) {
+      auto frame = synthetic_frame(static_cast<size_t>(i));
+      data::Rng rng(data::mix_seed(43, static_cast<uint64_t>(i)));
+      data::DepthSample truth;
+      truth.gt_depth_mm = frame.gt_depth_mm.unsqueeze(0);
+      const auto sparse = data::simulate_sparse_depth(truth, sensor, rng);  // [1,H,W]
+      EXPECT_LE((sparse > 0).sum().item<int64_t>(), sensor.grid.rows * sensor.grid.cols);
+      const auto& record = point.summary.records[static_cast<size_t>(2 * i)];
+      EXPECT_EQ(record.sparse_count, (sparse > 0).sum().item<int64_t>()) << point.points << " frame " << i;
+      const auto mask = (frame.gt_depth_mm > kValidDepthThresholdMm);
+      const auto gt_eval = torch::where(mask, frame.gt_depth_mm, torch::zeros_like(frame.gt_depth_mm));
+      expect_metrics_eq(point.summary.records[static_cast<size_t>(2 * i + 1)].metrics,
+                        compute_depth_metrics(data::nearest_fill(sparse)[0], gt_eval), "nearest on the grid");
+    }
+  }
+  // A grid is not a uniform draw: nearest fill sees other samples and scores otherwise.
+  auto uniform = options_with({"nearest"}, 48);
+  const auto other = Evaluator(tiny_pipeline(), uniform).run(*synthetic_source(2));
+  EXPECT_NE(other.baselines[0].metrics.rmse, result.main.baselines[0].metrics.rmse);
+}
+
 TEST(Sweep, RejectsBadCounts) {
   auto factory = [] { return synthetic_source(1); };
   const auto options = options_with({"nearest"});
@@ -492,6 +526,11 @@ TEST(EvaluatorOptions, ReadAndWriteThroughTheOneSchema) {
   EXPECT_EQ(options.baselines, (std::vector<std::string>{"nearest"}));
   EXPECT_EQ(options.panel_frames, 0);
   EXPECT_EQ(io::write_options(options).at("points"), 50);
+  io::read_options(io::parse_options_document("sensor: {pattern: spots, spot_radius_px: 1.5}\n", "e.yaml"), "e.yaml",
+                   "evaluator option", options);
+  EXPECT_EQ(options.sensor.pattern, data::SparsePattern::kSpots);
+  EXPECT_DOUBLE_EQ(options.sensor.spots.radius_px, 1.5);
+  EXPECT_EQ(io::write_options(options).at("sensor").at("pattern"), "spots");
   EvaluatorOptions untouched;
   EXPECT_THROW(io::read_options(io::parse_options_document("pionts: 50\n", "e.yaml"), "e.yaml", "evaluator option",
                                 untouched),

@@ -67,7 +67,10 @@ TEST(CompletionPipeline, CompletesAFrameAtTheNetworkSize) {
 TEST(CompletionPipeline, OutputIsOnTheCameraGridWhateverTheNetworkSize) {
   const auto frame = make_frame(90, 150);  // 3:5, network 64x96 is 2:3
   for (const auto fit : {FitMode::kCrop, FitMode::kPad}) {
-    CompletionPipeline pipeline(make_model(), options_for(64, 96, fit));
+    // The network's support alone (a correction can push an untrained network's depth below 0).
+    auto options = options_for(64, 96, fit);
+    options.sample_correction.enabled = false;
+    CompletionPipeline pipeline(make_model(), options);
     const auto out = pipeline.complete(frame.input);
     ASSERT_EQ(out.depth_mm.sizes(), (std::vector<int64_t>{90, 150}));
     const FrameGeometry geometry(90, 150, 64, 96, fit);
@@ -79,10 +82,17 @@ TEST(CompletionPipeline, OutputIsOnTheCameraGridWhateverTheNetworkSize) {
   }
 }
 
-TEST(CompletionPipeline, ResidualIsTheErrorAtTheSparseSamples) {
-  CompletionPipeline pipeline(make_model(), options_for(64, 96));
+TEST(CompletionPipeline, ResidualIsTheNetworksErrorAtTheSparseSamples) {
+  auto network_only = options_for(64, 96);
+  network_only.sample_correction.enabled = false;
+  CompletionPipeline pipeline(make_model(), network_only);
   const auto frame = make_frame(64, 96);
   const auto out = pipeline.complete(frame.input);
+  // With the correction the output returns the samples, but the residual still judges the network.
+  CompletionPipeline corrected(make_model(), options_for(64, 96));
+  const auto fixed = corrected.complete(frame.input);
+  EXPECT_DOUBLE_EQ(fixed.residual.median_abs_mm, out.residual.median_abs_mm);
+  EXPECT_GT(out.residual.median_abs_mm, 0.1);
   const auto at = (frame.input.sparse_depth_mm > 0) & out.valid;
   const auto errors =
       std::get<0>((out.depth_mm.masked_select(at) - frame.input.sparse_depth_mm.masked_select(at)).abs().sort());
@@ -91,6 +101,30 @@ TEST(CompletionPipeline, ResidualIsTheErrorAtTheSparseSamples) {
   EXPECT_DOUBLE_EQ(out.residual.median_abs_mm, errors[(n + 1) / 2 - 1].item<double>());
   EXPECT_DOUBLE_EQ(out.residual.p90_abs_mm, errors[static_cast<int64_t>(std::ceil(0.9 * n)) - 1].item<double>());
   EXPECT_LE(out.residual.median_abs_mm, out.residual.p90_abs_mm);
+}
+
+// One path: the corrected output is the network's output (correction off) corrected at the
+// camera's resolution with the samples the network was given.
+TEST(CompletionPipeline, SampleCorrectionRunsOnTheNetworksDepthAtTheCameraResolution) {
+  const auto frame = make_frame(90, 150, 800);
+  auto network_only = options_for(64, 96);
+  network_only.sample_correction.enabled = false;
+  const auto raw = CompletionPipeline(make_model(), network_only).complete(frame.input);
+  const auto out = CompletionPipeline(make_model(), options_for(64, 96)).complete(frame.input);
+  const double network_pixel_px = 1.0 / FrameGeometry(90, 150, 64, 96, FitMode::kCrop).scale_x();
+  const auto expected = correct_with_samples(raw.depth_mm.unsqueeze(0), raw.supported.unsqueeze(0),
+                                             frame.input.sparse_depth_mm.unsqueeze(0), SampleCorrectionOptions{},
+                                             network_pixel_px)[0];
+  EXPECT_TRUE(torch::allclose(out.depth_mm, torch::where(out.valid, expected, torch::zeros_like(expected))));
+  const auto at = (frame.input.sparse_depth_mm > 0) & out.valid;
+  const auto judged = out.valid & raw.valid & (frame.gt_mm > 0);
+  const double gt_error_raw = (raw.depth_mm - frame.gt_mm).masked_select(judged).abs().mean().item<double>();
+  const double gt_error = (out.depth_mm - frame.gt_mm).masked_select(judged).abs().mean().item<double>();
+  EXPECT_LT(gt_error, 0.5 * gt_error_raw);  // an untrained network: the samples carry the frame
+  // Every sample but the few the outlier test ignores returns its measurement (this untrained
+  // network's residuals are rough enough to make about 2 % of the clean samples look like outliers).
+  const auto returned = ((out.depth_mm - frame.input.sparse_depth_mm).abs() < 1e-4) & at;
+  EXPECT_GE(returned.sum().item<double>(), 0.97 * at.sum().item<double>());
 }
 
 TEST(CompletionPipeline, DepthOutsideTheRangeIsInvalid) {
@@ -355,8 +389,12 @@ TEST(CompletionPipeline, LoadsWeightsWithTheirOptionsAndKeepsTheTrainersMode) {
 
 TEST(CompletionPipeline, Bf16AutocastStaysCloseToFp32InMillimetres) {
   const auto frame = make_frame(64, 96);
-  CompletionPipeline fp32(make_model(), options_for(64, 96));
-  auto options = options_for(64, 96);
+  // The network's precision alone: the sample correction's outlier test is a threshold, and a
+  // sample near it may flip with the network's last bits.
+  auto network_only = options_for(64, 96);
+  network_only.sample_correction.enabled = false;
+  CompletionPipeline fp32(make_model(), network_only);
+  auto options = network_only;
   options.precision = "bf16";
   CompletionPipeline bf16(make_model(), options);
   CompletionResult reduced;

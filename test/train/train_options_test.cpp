@@ -17,6 +17,20 @@ data:
   dir: /data/c3vd_h5
   split: split.json
   points: 250
+  sensor_range: true
+  sensors:
+    min_points: 40
+    max_points: 20000
+    reference_height: 240
+    reference_width: 300
+    uniform_weight: 0.5
+    grid_weight: 0.1
+    spots_weight: 0.3
+    stereo_weight: 0.1
+    noise_probability: 0.25
+    max_noise_sigma_mm: 0.3
+    max_noise_relative: 0.02
+    max_outlier_fraction: 0.05
   frames: 17
   val_frames: 3
   seed: 7
@@ -57,6 +71,19 @@ void expect_every_key(const TrainOptions& o) {
   EXPECT_EQ(o.data.dir, "/data/c3vd_h5");
   EXPECT_EQ(o.data.split, "split.json");
   EXPECT_EQ(o.data.points, 250);
+  EXPECT_TRUE(o.data.sensor_range);
+  EXPECT_EQ(o.data.sensors.min_points, 40);
+  EXPECT_EQ(o.data.sensors.max_points, 20000);
+  EXPECT_EQ(o.data.sensors.reference_height, 240);
+  EXPECT_EQ(o.data.sensors.reference_width, 300);
+  EXPECT_EQ(o.data.sensors.uniform_weight, 0.5);
+  EXPECT_EQ(o.data.sensors.grid_weight, 0.1);
+  EXPECT_EQ(o.data.sensors.spots_weight, 0.3);
+  EXPECT_EQ(o.data.sensors.stereo_weight, 0.1);
+  EXPECT_EQ(o.data.sensors.noise_probability, 0.25);
+  EXPECT_EQ(o.data.sensors.max_noise_sigma_mm, 0.3);
+  EXPECT_EQ(o.data.sensors.max_noise_relative, 0.02);
+  EXPECT_EQ(o.data.sensors.max_outlier_fraction, 0.05);
   EXPECT_EQ(o.data.frames, 17);
   EXPECT_EQ(o.data.val_frames, 3);
   EXPECT_EQ(o.data.seed, 7u);
@@ -163,6 +190,8 @@ TEST(TrainOptions, InvalidValuesNameTheKey) {
       {"loss: {max_depth_mm: 0}", "'loss.max_depth_mm'"},
       {"loss: {gamma: 1.5}", "'loss.gamma'"},
       {"data: {points: 0}", "'data.points'"},
+      {"data: {sensors: {min_points: 100, max_points: 50}}", "'data.sensors'"},
+      {"data: {sensors: {noise_probability: 2}}", "'data.sensors'"},
       {"data: {frames: 0}", "'data.frames'"},
       {"data: {workers: -1}", "'data.workers'"},
       {"data: {format: c3vd}", "'data.dir'"},
@@ -188,6 +217,17 @@ TEST(TrainOptions, ShippedExampleConfigParses) {
   const auto options = load_train_options(test::source_dir() + "/config/train/synthetic.yaml");
   EXPECT_EQ(options.data.format, DataFormat::kSynthetic);
   EXPECT_NO_THROW(options.validate());
+}
+
+TEST(TrainOptions, TheShippedModelsSensorStageDrawsSensorsOverTheDocumentedRange) {
+  const auto options = load_train_options(test::source_dir() + "/config/train/shipped_sensors.yaml");
+  EXPECT_TRUE(options.data.sensor_range);
+  EXPECT_EQ(options.data.sensors.min_points, 30);
+  EXPECT_EQ(options.data.sensors.max_points, 60000);
+  EXPECT_GT(options.data.sensors.stereo_weight, 0.0);
+  EXPECT_GT(options.data.sensors.grid_weight, 0.0);
+  EXPECT_GT(options.data.sensors.spots_weight, 0.0);
+  EXPECT_GT(options.data.sensors.noise_probability, 0.0);
 }
 
 TEST(TrainOptions, UnreadableFileIsAConfigError) {

@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "endoddc/data/depth_sample.h"
+#include "endoddc/data/sensor_range.h"
 #include "endoddc/data/sparse_sampling.h"
 #include "endoddc/data/transforms.h"
 
@@ -17,6 +18,9 @@ struct SampleProcessing {
   std::shared_ptr<const FrameTransform> transform;
   /// Sensor model; unset = sparse_depth_mm all zero.
   std::optional<SparseSamplerOptions> sparse = SparseSamplerOptions{};
+  /// Set: every sample draws its own sensor from this range (draw_sensor, at the sample's size),
+  /// replacing `sparse`'s pattern, count and noise; `sparse` must be set and keeps its mask-out.
+  std::optional<SensorRange> sensor_range;
   /// Seed of all the randomness (the reference seeds 43 for testing).
   uint64_t seed = 43;
 

@@ -56,6 +56,9 @@ struct StereoPatternOptions {
   double max_intensity = 0.95;           ///< pixels with a brighter channel (specular) are missing
   double max_relative_depth_step = 0.05; ///< missing where |d(depth)| / depth to a 4-neighbour exceeds this
   double density = 0.3;                  ///< share of the surviving pixels kept, (0, 1]
+  /// > 0: keep this many of the surviving pixels (a uniform choice; all when fewer survive)
+  /// instead of the share `density`.
+  int64_t target_count = 0;
 };
 /// rgb: [3,H,W] float in [0,1] on the GT's grid.
 torch::Tensor sample_stereo(const torch::Tensor& gt_depth_mm, const torch::Tensor& rgb,

@@ -28,6 +28,7 @@
 #include "endoddc/eval/depth_metrics.h"
 #include "endoddc/eval/eval_error.h"
 #include "endoddc/eval/latency_stats.h"
+#include "endoddc/data/sensor_range.h"
 #include "endoddc/pipeline/completion_pipeline.h"
 #include "endoddc/pipeline/stage_timer.h"
 
@@ -128,6 +129,10 @@ struct EvaluatorOptions {
   /// subset of frames. 0 = use the source's own sparse input (depth image or points).
   int64_t points = 500;
   uint64_t seed = 43;
+  /// The sensor that measures `points` pixels (data::sensor_for_count): its pattern (uniform, ToF
+  /// grid, spot lattice, stereo-like), the pattern's shape and optional noise; the count fields
+  /// are set from `points` per frame.
+  data::SparseSamplerOptions sensor;
   /// Run on the same sparse depth and judged on the same pixels as the network.
   std::vector<std::string> baselines{"nearest", "ip_basic"};
   std::string out_dir;       ///< empty = no files
@@ -146,6 +151,8 @@ template <typename V>
 void visit(V& v, EvaluatorOptions& o) {
   v.field("points", o.points);
   v.field("seed", o.seed);
+  auto sensor = v.child("sensor");
+  visit(sensor, o.sensor);
   v.field("baselines", o.baselines);
   v.field("out_dir", o.out_dir);
   v.field("panel_frames", o.panel_frames);
@@ -207,6 +214,7 @@ struct EvalSummary {
   std::string device;
   std::string precision;
   int64_t points = 0;  ///< EvaluatorOptions::points (0 = the source's own sparse input)
+  std::string pattern = "uniform";  ///< EvaluatorOptions::sensor.pattern
   uint64_t seed = 0;
   int64_t frames = 0;  ///< evaluated
   std::vector<SkippedFrame> skipped;

@@ -24,6 +24,7 @@
 #include "endoddc/pipeline/graphed_inference.h"
 #include "endoddc/pipeline/input_error.h"
 #include "endoddc/pipeline/precision.h"
+#include "endoddc/pipeline/sample_correction.h"
 #include "endoddc/pipeline/self_check.h"
 #include "endoddc/pipeline/stage_timer.h"
 
@@ -44,7 +45,8 @@ struct CompletionInput {
   torch::Tensor sparse_points_mm;       ///< [N,3] float32 (x,y,z) mm in the camera's optical frame
 };
 
-/// How well the dense depth agrees with the sparse samples it was given (input resolution).
+/// How well the network's dense depth (at the input resolution, before the sample correction)
+/// agrees with the sparse samples it was given.
 struct SparseResidual {
   int64_t count = 0;             ///< samples where the output is valid
   double median_abs_mm = 0.0;    ///< median |dense - sparse|
@@ -78,6 +80,9 @@ struct PipelineOptions {
   FitMode fit = FitMode::kCrop;
   double min_depth_mm = 0.5;    ///< output depth below this is invalid
   double max_depth_mm = 150.0;  ///< output depth above this is invalid
+  /// After the network, at the input resolution: the depth follows the samples it was given
+  /// (sample_correction.h). Held-out self-check samples are never used for it.
+  SampleCorrectionOptions sample_correction;
   SelfCheckOptions self_check;  ///< hold out samples to check the network on every frame
   DiffusionSampling sampling;   ///< the diffusion's DDIM schedule (default: the model's own)
   /// Speed on a GPU (README "Performance"). cuda_graphs: capture the network once for the network
@@ -111,6 +116,8 @@ void visit(V& v, PipelineOptions& o) {
   v.enum_field("fit", o.fit, parse_fit_mode);
   v.field("min_depth_mm", o.min_depth_mm);
   v.field("max_depth_mm", o.max_depth_mm);
+  auto sample_correction = v.child("sample_correction");
+  visit(sample_correction, o.sample_correction);
   auto self_check = v.child("self_check");
   visit(self_check, o.self_check);
   auto sampling = v.child("sampling");

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "endoddc/data/sensor_range.h"
 #include "endoddc/io/config_error.h"
 #include "endoddc/train/depth_losses.h"
 
@@ -26,7 +27,11 @@ struct TrainDataOptions {
   DataFormat format = DataFormat::kSynthetic;
   std::string dir;    ///< dataset root (c3vd, h5); unused for synthetic
   std::string split;  ///< the split file (h5: the reference's JSON split, absolute or relative to `dir`)
-  int64_t points = 500;      ///< sparse points per sample (the reference's uniform protocol)
+  int64_t points = 500;      ///< sparse points per sample (the reference's uniform protocol); validation's count
+  /// true: every training sample draws its sensor (count, pattern, noise) from `sensors` instead of
+  /// `points` uniform samples; validation stays at `points` uniform samples so runs compare.
+  bool sensor_range = false;
+  data::SensorRange sensors;
   int64_t frames = 1000;     ///< synthetic: training frames per epoch
   int64_t val_frames = 50;   ///< synthetic: validation frames (other seeds); 0 = no validation
   uint64_t seed = 43;        ///< scene seeds (synthetic) and the sparse-sampling stream
@@ -123,6 +128,11 @@ void visit(V& v, TrainDataOptions& o) {
   v.field("dir", o.dir);
   v.field("split", o.split);
   v.field("points", o.points);
+  v.field("sensor_range", o.sensor_range);
+  {
+    auto sensors = v.child("sensors");
+    visit(sensors, o.sensors);
+  }
   v.field("frames", o.frames);
   v.field("val_frames", o.val_frames);
   v.field("seed", o.seed);

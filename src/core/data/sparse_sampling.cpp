@@ -130,10 +130,10 @@ torch::Tensor sample_spots(const torch::Tensor& gt_depth_mm, const SpotPatternOp
 torch::Tensor sample_stereo(const torch::Tensor& gt_depth_mm, const torch::Tensor& rgb,
                             const StereoPatternOptions& opt, Rng& rng) {
   if (opt.window < 3 || opt.window % 2 == 0 || opt.min_texture < 0.0 || opt.max_intensity <= 0.0 ||
-      opt.max_relative_depth_step <= 0.0 || !(opt.density > 0.0 && opt.density <= 1.0)) {
+      opt.max_relative_depth_step <= 0.0 || !(opt.density > 0.0 && opt.density <= 1.0) || opt.target_count < 0) {
     throw DataError("StereoPatternOptions",
                     "need an odd window >= 3, min_texture >= 0, max_intensity > 0, "
-                    "max_relative_depth_step > 0 and density in (0, 1]");
+                    "max_relative_depth_step > 0, density in (0, 1] and target_count >= 0");
   }
   const auto gt = cpu_depth(gt_depth_mm, "sample_stereo");
   const int64_t h = gt.size(1), w = gt.size(2);
@@ -155,6 +155,7 @@ torch::Tensor sample_stereo(const torch::Tensor& gt_depth_mm, const torch::Tenso
   auto out = torch::zeros_like(gt);
   const float* d = gt.data_ptr<float>();
   float* o = out.data_ptr<float>();
+  std::vector<int64_t> matchable;  // raster order; used with target_count only
   for (int64_t y = 0; y < h; ++y) {
     for (int64_t x = 0; x < w; ++x) {
       const int64_t i = y * w + x;
@@ -171,9 +172,21 @@ torch::Tensor sample_stereo(const torch::Tensor& gt_depth_mm, const torch::Tenso
         if (!valid(dn) || std::abs(dn - d[i]) > opt.max_relative_depth_step * d[i]) edge = true;
       }
       if (edge) continue;
+      if (opt.target_count > 0) {
+        matchable.push_back(i);
+        continue;
+      }
       if (opt.density < 1.0 && !rng.bernoulli(opt.density)) continue;
       o[i] = d[i];
     }
+  }
+  // A partial Fisher-Yates shuffle: the first k of a uniform permutation of the matchable pixels.
+  const auto n = static_cast<int64_t>(matchable.size());
+  const int64_t k = std::min(opt.target_count, n);
+  for (int64_t j = 0; j < k; ++j) {
+    const auto pick = j + static_cast<int64_t>(rng.below(static_cast<uint64_t>(n - j)));
+    std::swap(matchable[j], matchable[pick]);
+    o[matchable[j]] = d[matchable[j]];
   }
   return out.to(gt_depth_mm.device());
 }

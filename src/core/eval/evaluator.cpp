@@ -79,6 +79,19 @@ std::optional<std::string> prepare_gt(const EvalFrame& frame, torch::Tensor& gt_
   return std::nullopt;
 }
 
+// The frame's image as [3,H,W] float RGB in [0,1] on the ground truth's grid, for a sensor model
+// that looks at it.
+torch::Tensor sensor_rgb(const pipeline::CompletionInput& input, int64_t height, int64_t width) {
+  const auto& image = input.image;
+  if (!image.defined() || image.size(0) != height || image.size(1) != width) {
+    throw EvalError("evaluator: the stereo-like sensor needs the frame's image on the ground truth's grid");
+  }
+  auto rgb = image.dim() == 2 ? image.unsqueeze(2).expand({height, width, 3}) : image;
+  rgb = rgb.permute({2, 0, 1}).to(torch::kFloat32) / 255.0;
+  if (input.channel_order == pipeline::ChannelOrder::kBgr) rgb = rgb.flip(0);
+  return rgb.contiguous();
+}
+
 // The sparse depth the pipeline was given, as [H,W] mm on the image grid (for the baselines).
 torch::Tensor sparse_image(const pipeline::CompletionInput& input, int64_t height, int64_t width) {
   if (input.sparse_depth_mm.defined()) {
@@ -148,6 +161,7 @@ Json summary_block(const EvalSummary& s) {
   j["device"] = s.device;
   j["precision"] = s.precision;
   j["points"] = s.points;
+  j["pattern"] = s.pattern;
   j["seed"] = s.seed;
   j["frames"] = s.frames;
   j["skipped"] = static_cast<int64_t>(s.skipped.size());
@@ -478,6 +492,7 @@ EvalSummary Evaluator::run(FrameSource& source) {
   s.precision = pipeline::to_string(pipeline_.precision());
   s.points = o.points;
   s.seed = o.seed;
+  s.pattern = data::to_string(o.sensor.pattern);
   const bool files = !o.out_dir.empty();
   if (files) create_folder(o.out_dir);
   pipeline::reset_device_peak_memory(pipeline_.device());
@@ -510,8 +525,12 @@ EvalSummary Evaluator::run(FrameSource& source) {
     if (o.points > 0) {
       // Seeded by the frame's index alone, so a frame gets the same samples in any run or subset.
       data::Rng rng(data::mix_seed(o.seed, static_cast<uint64_t>(index)));
-      const auto clean_gt = torch::where(gt_valid, gt, torch::zeros_like(gt));
-      input.sparse_depth_mm = data::sample_uniform(clean_gt.unsqueeze(0), o.points, rng)[0].contiguous();
+      data::DepthSample truth;
+      truth.gt_depth_mm = torch::where(gt_valid, gt, torch::zeros_like(gt)).unsqueeze(0);
+      const auto sensor = data::sensor_for_count(o.sensor, o.points, gt.size(0), gt.size(1));
+      // Only a stereo-like sensor looks at the image (texture, highlights).
+      if (sensor.pattern == data::SparsePattern::kStereo) truth.rgb = sensor_rgb(input, gt.size(0), gt.size(1));
+      input.sparse_depth_mm = data::simulate_sparse_depth(truth, sensor, rng)[0].contiguous();
       input.sparse_points_mm = torch::Tensor();
     }
 

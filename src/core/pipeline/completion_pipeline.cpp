@@ -153,6 +153,7 @@ void PipelineOptions::validate() const {
   } catch (const io::ConfigError& e) {
     fail(std::string("'channels_last': ") + e.what());
   }
+  sample_correction.validate();
   self_check.validate();
   sampling.validate();
 }
@@ -313,12 +314,17 @@ CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
   timer.begin(PipelineStage::kPostprocess);
   network_depth_mm = network_depth_mm.to(torch::kCPU, torch::kFloat);
   const auto restored = geometry.depth_to_input(network_depth_mm);  // [1,H,W]
-  const auto in_range = torch::isfinite(restored.depth_mm) & (restored.depth_mm >= options_.min_depth_mm) &
-                        (restored.depth_mm <= options_.max_depth_mm);
+  // A network pixel spans 1 / scale input pixels.
+  const double network_pixel_px = 1.0 / std::min(geometry.scale_x(), geometry.scale_y());
+  auto depth_mm = options_.sample_correction.enabled
+                      ? correct_with_samples(restored.depth_mm, restored.valid, given_mm, options_.sample_correction,
+                                             network_pixel_px)
+                      : restored.depth_mm;  // [1,H,W]
+  const auto in_range =
+      torch::isfinite(depth_mm) & (depth_mm >= options_.min_depth_mm) & (depth_mm <= options_.max_depth_mm);
   auto valid = restored.valid & in_range;  // [1,H,W]
-  auto depth_mm = restored.depth_mm;
   if (split.held_count > 0) {
-    result.self_check = run_self_check(split, sparse_mm, restored.depth_mm, restored.valid, check.min_held_out);
+    result.self_check = run_self_check(split, sparse_mm, depth_mm, restored.valid, check.min_held_out);
     if (result.self_check.model_worse && check.fallback == Fallback::kNearest) {
       depth_mm = data::nearest_fill(sparse_mm);
       valid = (depth_mm >= options_.min_depth_mm) & (depth_mm <= options_.max_depth_mm);
@@ -329,10 +335,11 @@ CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
   result.valid = valid[0].contiguous();
   result.supported = restored.valid[0].contiguous();
 
+  // The network's own agreement with its samples (the correction would hide it): a health figure.
   const auto checked = given_valid & valid;
   result.residual.count = checked.sum().item<int64_t>();
   if (result.residual.count > 0) {
-    const auto errors = (depth_mm.masked_select(checked) - given_mm.masked_select(checked)).abs();
+    const auto errors = (restored.depth_mm.masked_select(checked) - given_mm.masked_select(checked)).abs();
     const auto sorted = std::get<0>(errors.sort());
     result.residual.median_abs_mm = nearest_rank(sorted, 0.5);
     result.residual.p90_abs_mm = nearest_rank(sorted, 0.9);

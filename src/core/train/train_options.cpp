@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "endoddc/data/data_error.h"
 #include "endoddc/io/options_document.h"
 #include "endoddc/model/input_rules.h"
 
@@ -68,6 +69,11 @@ void TrainOptions::validate() const {
             "\"\"");
   if (data.format == DataFormat::kH5) require(!data.split.empty(), "data.split", "must name the JSON split file for format h5", "\"\"");
   require(data.points >= 1, "data.points", "must be >= 1", data.points);
+  try {
+    data.sensors.validate();
+  } catch (const data::DataError& e) {
+    throw std::invalid_argument(std::string("'data.sensors' ") + e.problem());
+  }
   if (data.format == DataFormat::kSynthetic) {
     require(data.frames >= 1, "data.frames", "must be >= 1", data.frames);
     require(data.val_frames >= 0, "data.val_frames", "must be >= 0", data.val_frames);

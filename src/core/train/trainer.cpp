@@ -83,6 +83,7 @@ data::SampleProcessing processing_for(const TrainDataOptions& d, bool training) 
   data::SparseSamplerOptions sparse;
   sparse.uniform_count = d.points;
   p.sparse = sparse;
+  if (training && d.sensor_range) p.sensor_range = d.sensors;
   p.seed = training ? d.seed : data::mix_seed(d.seed, kValidationScenes);
   return p;
 }

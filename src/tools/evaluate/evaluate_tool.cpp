@@ -8,6 +8,7 @@
 
 #include "common/sampling_flags.h"
 #include "common/tool_main.h"
+#include "endoddc/data/data_error.h"
 #include "endoddc/io/config_error.h"
 
 namespace endoddc::tools {
@@ -48,6 +49,24 @@ void add_evaluation_flags(CLI::App& app, EvaluateConfig& c) {
   weights->excludes(model);
   app.add_option("--points", c.points, "sparse points per frame drawn from the GT; 0 = the source's own sparse input");
   app.add_option("--sweep", c.sweep, "also evaluate at these point counts, e.g. 50,500,5000,50000")->delimiter(',');
+  app.add_option("--pattern", c.pattern,
+                 "sensor pattern of the --points samples: uniform (random valid pixels), grid (ToF grid), spots "
+                 "(spot lattice), stereo (textured, unsaturated, away from depth edges)")
+      ->check(CLI::IsMember(data::sparse_pattern_names()));
+  app.add_option("--grid-fov", c.sensor.grid.fov_fraction, "grid: share of height and width the grid spans");
+  app.add_option("--grid-jitter", c.sensor.grid.jitter_px, "grid: random offset of each point, px");
+  app.add_option("--spot-radius", c.sensor.spots.radius_px, "spots: radius of a spot, px (0 = one pixel)");
+  app.add_option("--spot-fov", c.sensor.spots.fov_radius_fraction, "spots: field of view, share of the half diagonal");
+  app.add_option("--stereo-min-texture", c.sensor.stereo.min_texture,
+                 "stereo: grey-level standard deviation below which matching fails");
+  app.add_option("--noise-sigma", c.noise_sigma_mm, "depth noise: sigma in mm (plus --noise-relative * depth)");
+  app.add_option("--noise-relative", c.noise_relative, "depth noise: sigma as a share of the depth");
+  app.add_option("--outliers", c.outlier_fraction, "share of the samples replaced by outliers in (0, 2 * depth]");
+  app.add_flag("--no-sample-correction{false}", c.sample_correction,
+               "turn off the pipeline's correction of the depth with the samples at the input resolution");
+  app.add_option("--correction-spacing", c.correction_spacing,
+                 "sample correction: finest scale in mean sample spacings (pipeline option "
+                 "sample_correction.spacing_factor)");
   app.add_option("--frames", c.frames, "evaluate at most N frames (0 = all)");
   app.add_option("--device", c.device, "cpu | cuda | cuda:N");
   app.add_option("--precision", c.precision, "fp32 | bf16 | fp16");
@@ -105,6 +124,21 @@ void validate(const EvaluateConfig& c) {
   if (c.threads < 0) fail("--threads must be >= 0");
   if (c.panels < 0) fail("--panels must be >= 0");
   if (c.fallback != "none" && !c.self_check) fail("--fallback needs --self-check");
+  if (c.pattern != "uniform" && c.points == 0) fail("--pattern " + c.pattern + " needs --points > 0");
+  if (c.noise_sigma_mm < 0.0 || c.noise_relative < 0.0 || !(c.outlier_fraction >= 0.0 && c.outlier_fraction <= 1.0)) {
+    fail("--noise-sigma and --noise-relative must be >= 0, --outliers in [0, 1]");
+  }
+  try {
+    // A pattern shape that cannot work fails here, not at the first frame.
+    const auto sensor = to_evaluator_options(c).sensor;
+    data::DepthSample probe;
+    probe.gt_depth_mm = torch::full({1, 16, 16}, 50.0f);
+    probe.rgb = torch::full({3, 16, 16}, 0.5f);
+    data::Rng rng(0);
+    data::simulate_sparse_depth(probe, data::sensor_for_count(sensor, std::max<int64_t>(c.points, 1), 16, 16), rng);
+  } catch (const data::DataError& e) {
+    fail("--pattern " + c.pattern + ": " + e.problem());
+  }
   if (c.network_height < 0 || c.network_width < 0 || (c.network_height == 0) != (c.network_width == 0)) {
     fail("--network-height and --network-width must be given together, and positive");
   }
@@ -129,6 +163,8 @@ pipeline::PipelineOptions to_pipeline_options(const EvaluateConfig& c) {
   p.threads = c.threads;
   p.network_height = c.network_height;
   p.network_width = c.network_width;
+  p.sample_correction.enabled = c.sample_correction;
+  p.sample_correction.spacing_factor = c.correction_spacing;
   p.self_check.enabled = c.self_check;
   p.self_check.fallback = pipeline::parse_fallback(c.fallback);
   p.sampling = c.sampling;
@@ -139,6 +175,11 @@ eval::EvaluatorOptions to_evaluator_options(const EvaluateConfig& c) {
   eval::EvaluatorOptions e;
   e.points = c.points;
   e.seed = c.seed;
+  e.sensor = c.sensor;
+  e.sensor.pattern = data::parse_sparse_pattern(c.pattern);
+  if (c.noise_sigma_mm > 0.0 || c.noise_relative > 0.0 || c.outlier_fraction > 0.0) {
+    e.sensor.noise = data::DepthNoiseOptions{c.noise_sigma_mm, c.noise_relative, c.outlier_fraction};
+  }
   e.baselines = c.baselines;
   e.out_dir = c.out_dir;
   e.panel_frames = c.panels;
@@ -152,7 +193,8 @@ std::string format_summary(const eval::EvalSummary& s, const std::vector<eval::S
   text += s.source + "\n";
   std::snprintf(buf, sizeof(buf), "model %s on %s (%s); %s; %lld frames evaluated, %zu skipped; coverage %.1f %%\n",
                 s.model.c_str(), s.device.c_str(), s.precision.c_str(),
-                s.points > 0 ? (std::to_string(s.points) + " sparse points per frame (seed " + std::to_string(s.seed) + ")").c_str()
+                s.points > 0 ? (std::to_string(s.points) + " sparse points per frame (" + s.pattern + ", seed " +
+                                std::to_string(s.seed) + ")").c_str()
                              : "the dataset's own sparse input",
                 static_cast<long long>(s.frames), s.skipped.size(), 100.0 * s.coverage);
   text += buf;

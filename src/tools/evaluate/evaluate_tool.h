@@ -11,6 +11,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "endoddc/data/sensor_range.h"
 #include "endoddc/eval/evaluator.h"
 #include "endoddc/pipeline/completion_pipeline.h"
 
@@ -25,6 +26,15 @@ struct EvaluateConfig {
   std::string model;           ///< --model: preset or YAML; empty = the pipeline's default
   int64_t points = 500;        ///< --points: per frame from the GT; 0 = the dataset's own sparse input
   std::vector<int64_t> sweep;  ///< --sweep 50,500,5000,50000; empty = no sweep
+  /// --pattern and its shape flags (--grid-fov, --grid-jitter, --spot-radius, --spot-fov,
+  /// --stereo-min-texture): the sensor that measures --points pixels (data/sensor_range.h).
+  std::string pattern = "uniform";
+  data::SparseSamplerOptions sensor;
+  double noise_sigma_mm = 0.0;     ///< --noise-sigma: Gaussian depth noise sigma_mm + relative * depth
+  double noise_relative = 0.0;     ///< --noise-relative
+  double outlier_fraction = 0.0;   ///< --outliers: share of samples replaced by outliers
+  bool sample_correction = true;   ///< --no-sample-correction turns the pipeline's step off
+  double correction_spacing = pipeline::SampleCorrectionOptions{}.spacing_factor;  ///< --correction-spacing
   int64_t frames = 0;          ///< --frames: at most this many; 0 = all
   std::string device = "cpu";  ///< --device
   std::string precision = "fp32";  ///< --precision
@@ -41,7 +51,7 @@ struct EvaluateConfig {
 };
 
 /// The flags every evaluation tool shares (all but where the frames come from): --out, --weights,
-/// --model, --points, --sweep, --frames, --device, --precision, --threads, --seed, --panels,
+/// --model, --points, --sweep, --pattern with its shape and noise flags, --no-sample-correction, --frames, --device, --precision, --threads, --seed, --panels,
 /// --baselines, --network-height/width, --self-check, --fallback, the sampling flags, --quiet.
 void add_evaluation_flags(CLI::App& app, EvaluateConfig& config);
 /// app.parse with the tools' conventions: --help on `out` (exit 0), a bad command line as one line

@@ -85,7 +85,9 @@ TEST(EvaluateTool, ParsesEveryFlag) {
                                 "--weights", "w.safetensors", "--points", "50", "--sweep", "50,500,5000,50000",
                                 "--frames", "7", "--device", "cpu", "--threads", "3", "--seed", "9",
                                 "--panels", "2", "--baselines", "nearest", "--network-height", "128",
-                                "--network-width", "160", "--precision", "bf16"};
+                                "--network-width", "160", "--precision", "bf16", "--pattern", "spots",
+                                "--spot-radius", "1.5", "--spot-fov", "0.9", "--noise-sigma", "0.2",
+                                "--outliers", "0.01", "--no-sample-correction"};
   std::vector<const char*> argv;
   for (const auto& a : args) argv.push_back(a.c_str());
   std::ostringstream out, err;
@@ -106,7 +108,17 @@ TEST(EvaluateTool, ParsesEveryFlag) {
   EXPECT_EQ(p.network_height, 128);
   EXPECT_EQ(p.network_width, 160);
   EXPECT_EQ(p.precision, "bf16");
+  EXPECT_FALSE(p.sample_correction.enabled);
   const auto e = to_evaluator_options(*config);
+  EXPECT_EQ(e.sensor.pattern, data::SparsePattern::kSpots);
+  EXPECT_DOUBLE_EQ(e.sensor.spots.radius_px, 1.5);
+  EXPECT_DOUBLE_EQ(e.sensor.spots.fov_radius_fraction, 0.9);
+  ASSERT_TRUE(e.sensor.noise.has_value());
+  EXPECT_DOUBLE_EQ(e.sensor.noise->sigma_mm, 0.2);
+  EXPECT_DOUBLE_EQ(e.sensor.noise->relative, 0.0);
+  EXPECT_DOUBLE_EQ(e.sensor.noise->outlier_fraction, 0.01);
+  EXPECT_TRUE(to_pipeline_options(EvaluateConfig{}).sample_correction.enabled);
+  EXPECT_FALSE(to_evaluator_options(EvaluateConfig{}).sensor.noise.has_value());
   EXPECT_EQ(e.points, 50);
   EXPECT_EQ(e.seed, 9u);
   EXPECT_EQ(e.panel_frames, 2);
@@ -134,6 +146,17 @@ TEST(EvaluateTool, ValidatesFlagCombinations) {
   EXPECT_THROW(validate(bad), io::ConfigError);
   bad = c;
   bad.baselines = {"bilinear"};
+  EXPECT_THROW(validate(bad), io::ConfigError);
+  bad = c;
+  bad.pattern = "grid";
+  bad.points = 0;  // a pattern needs a count; 0 means the source's own samples
+  EXPECT_THROW(validate(bad), io::ConfigError);
+  bad = c;
+  bad.pattern = "grid";
+  bad.sensor.grid.fov_fraction = 1.5;
+  EXPECT_THROW(validate(bad), io::ConfigError);
+  bad = c;
+  bad.outlier_fraction = 2.0;
   EXPECT_THROW(validate(bad), io::ConfigError);
 }
 
