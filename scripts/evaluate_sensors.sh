@@ -6,7 +6,8 @@
 #   scripts/evaluate_sensors.sh OUT [extra endoddc_evaluate flags, e.g. --no-sample-correction]
 # Environment: FRAMES (test frames per split, 50), SETTINGS, PATTERNS, COUNTS (comma-separated),
 # WEIGHTS (a safetensors file; empty = the shipped model), ENDODDC_EVAL_DATA (where the splits are
-# kept between runs). Writes OUT/digest.json and prints the tables.
+# kept between runs), REUSE=1 (keep the runs already in OUT). Writes OUT/digest.json and prints the
+# tables.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bin="${ENDODDC_BIN_DIR:-$root/build/devel/lib/endoddc}"
@@ -26,6 +27,8 @@ for settings in $settings_list; do
   [ -f "$data/manifest.json" ] || "$bin/endoddc_synth" --out "$data" --frames $((2 * frames)) --seed 1000 \
     --split 0.5 0 0.5 --settings "$settings" --quiet
   for pattern in $patterns; do
+    # REUSE=1 keeps runs that finished before (their summary.json is there).
+    [ -n "${REUSE:-}" ] && [ -f "$out/eval_${settings}_$pattern/summary.json" ] && continue
     "$bin/endoddc_evaluate" --data "$data" --format c3vd --out "$out/eval_${settings}_$pattern" --threads "${THREADS:-2}" \
       --points "$first_count" --sweep "$counts" --pattern "$pattern" --panels 0 --quiet \
       ${weights:+--weights "$weights"} "$@" > "$out/eval_${settings}_$pattern.txt"

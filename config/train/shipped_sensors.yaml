@@ -7,7 +7,10 @@
 # stages. The pipeline's sample correction (pipeline/sample_correction.h) does the rest at the
 # camera's resolution.
 #   endoddc_train --config config/train/shipped_sensors.yaml --out runs/shipped_sensors
-# (init_weights is the 2-step model as it was before this stage replaced it.)
+# 2250 steps of 2 images at a constant learning rate; its model_last.safetensors is the shipped
+# file (validation at 500 uniform points is kept for the record, not for choosing the epoch).
+# (init_weights is the 2-step model as it was before this stage replaced it: git show
+# b0eb7ef:models/endoddc_cpu.safetensors.)
 data:
   format: synthetic
   points: 500
@@ -38,9 +41,9 @@ optimizer:
   weight_decay: 0.01
 schedule:
   warmup_epochs: 0
-  milestones: [3]
+  milestones: []
   gamma: 0.5
-epochs: 4
+epochs: 3
 batch_size: 2
 checkpoint_every_steps: 250
 keep_checkpoints: 2

@@ -12,6 +12,7 @@
 #include "endoddc/data/baselines.h"
 #include "endoddc/data/random.h"
 #include "endoddc/data/scene_randomization.h"
+#include "endoddc/data/sensor_range.h"
 #include "endoddc/data/sparse_sampling.h"
 #include "endoddc/data/synthetic_colon.h"
 #include "endoddc/pipeline/completion_pipeline.h"
@@ -94,6 +95,76 @@ TEST(ShippedModel, CompletesUnseenScenesBetterThanNearestFill) {
   EXPECT_LT(model_rmse, 0.8 * nearest_rmse);
 }
 
+// RMSE and MAE over every valid pixel of three unseen randomized scenes, as the evaluator judges
+// them: the shipped model and the better of nearest fill and IP-Basic on the same samples.
+struct Scores {
+  double rmse = 0, mae = 0, best_rmse = 0, best_mae = 0;
+};
+
+Scores scores_for(CompletionPipeline& pipeline, data::SparsePattern pattern, int64_t count) {
+  double sq[3] = {0, 0, 0}, abs[3] = {0, 0, 0};  // model, nearest, IP-Basic
+  int64_t pixels = 0;
+  for (uint64_t scene = 0; scene < 3; ++scene) {
+    auto frame = unseen_frame(0xD15C + scene);
+    data::SparseSamplerOptions base;
+    base.pattern = pattern;
+    data::DepthSample truth;
+    truth.gt_depth_mm = frame.gt_mm.unsqueeze(0);
+    truth.rgb = frame.input.image.permute({2, 0, 1}).to(torch::kFloat) / 255.0;
+    data::Rng rng(scene);
+    const auto sparse = data::simulate_sparse_depth(truth, data::sensor_for_count(base, count, 256, 320), rng);
+    frame.input.sparse_depth_mm = sparse[0];
+    const auto result = pipeline.complete(frame.input);
+    data::IpBasicOptions ip;  // inverted about a depth beyond every sample, as the evaluator does
+    ip.max_depth_mm = std::max(ip.max_depth_mm, 1.1 * sparse.max().item<double>() + 1.0);
+    const torch::Tensor outputs[3] = {result.depth_mm, data::nearest_fill(sparse)[0], data::ip_basic_fill(sparse, ip)[0]};
+    const auto judged = (frame.gt_mm > 0) & result.supported;
+    for (int m = 0; m < 3; ++m) {
+      const auto error = (outputs[m] - frame.gt_mm).masked_select(judged);
+      sq[m] += error.square().sum().item<double>();
+      abs[m] += error.abs().sum().item<double>();
+    }
+    pixels += judged.sum().item<int64_t>();
+  }
+  const auto n = static_cast<double>(pixels);
+  Scores s{std::sqrt(sq[0] / n), abs[0] / n, std::sqrt(std::min(sq[1], sq[2]) / n), std::min(abs[1], abs[2]) / n};
+  std::cout << data::to_string(pattern) << ", " << count << " points: model RMSE / MAE " << s.rmse << " / " << s.mae
+            << " mm, better classical fill " << s.best_rmse << " / " << s.best_mae << " mm\n";
+  return s;
+}
+
+// The product's floor (DESIGN.md §6) where the shipped model reaches it: from tens of ToF points to
+// tens of thousands of stereo matches, on unseen scenes like its training data, it is better than
+// the better classical fill in RMSE and in MAE.
+TEST(ShippedModel, BeatsTheClassicalFillsFromTensToTensOfThousandsOfPointsAndForEveryPattern) {
+  CompletionPipeline pipeline{PipelineOptions{}};
+  const std::pair<data::SparsePattern, int64_t> cases[] = {{data::SparsePattern::kUniform, 50},
+                                                           {data::SparsePattern::kGrid, 100},
+                                                           {data::SparsePattern::kSpots, 2000},
+                                                           {data::SparsePattern::kStereo, 20000}};
+  for (const auto& [pattern, count] : cases) {
+    const auto s = scores_for(pipeline, pattern, count);
+    EXPECT_LT(s.rmse, s.best_rmse) << data::to_string(pattern) << " " << count;
+    EXPECT_LT(s.mae, s.best_mae) << data::to_string(pattern) << " " << count;
+  }
+}
+
+// Where it does not reach it yet (README "Sensors and densities": 50000 uniform points, 61 % of the
+// pixels, where nearest fill is nearly exact), the sample correction keeps it close: a guard
+// against losing that, not the floor.
+TEST(ShippedModel, StaysCloseToNearestFillWhereMostPixelsAreMeasured) {
+  CompletionPipeline pipeline{PipelineOptions{}};
+  const auto s = scores_for(pipeline, data::SparsePattern::kUniform, 50000);
+  EXPECT_LT(s.rmse, 1.15 * s.best_rmse);
+  EXPECT_LT(s.mae, 1.35 * s.best_mae);
+  // Without the correction the network alone is far behind there.
+  PipelineOptions network_only;
+  network_only.sample_correction.enabled = false;
+  CompletionPipeline raw(network_only);
+  const auto r = scores_for(raw, data::SparsePattern::kUniform, 50000);
+  EXPECT_GT(r.mae, 1.5 * s.mae);
+}
+
 // The other half of the self-check's contract (self_check_test.cpp has a broken network trip it):
 // a good network on data like its training data is not flagged.
 TEST(ShippedModel, TheSelfCheckTrustsItOnScenesLikeItsTrainingData) {
@@ -151,13 +222,13 @@ PrecisionGap precision_gap(const std::string& device, const std::string& precisi
 }
 
 // The tolerance, in millimetres. What matters is that reduced precision adds nothing a user would
-// notice to the model's own error (RMSE about 1.9 mm on these scenes): the RMSE may grow by at most
+// notice to the model's own error (RMSE about 2.1 mm on these scenes): the RMSE may grow by at most
 // 5 % (0.1 mm). Per pixel, bf16 keeps 8 significant bits, a relative step of 2^-8 = 0.4 %, so one
 // rounding of a 25 mm depth is 0.1 mm: the median pixel may move by less than that one step, and
 // the 99th percentile by ten (1 mm), where edges and the diffusion amplify it. fp16 keeps 11 bits,
 // eight times finer: 0.02 and 0.25 mm. The output itself is float32 (DySPN runs in fp32), so the
-// rounding of the layers before it averages out: the CPU's bf16 gave a median of 0.006 mm and a
-// 99th percentile of 0.11 mm. A wrong fp32 island (quantiles, timesteps) moves depth by millimetres.
+// rounding of the layers before it averages out: the CPU's bf16 gave a median of 0.016 mm and a
+// 99th percentile of 0.30 mm. A wrong fp32 island (quantiles, timesteps) moves depth by millimetres.
 void expect_within_tolerance(const PrecisionGap& gap, const std::string& precision) {
   const bool bf16 = precision == "bf16";
   EXPECT_LE(gap.median_mm, bf16 ? 0.1 : 0.02) << precision;

@@ -29,6 +29,8 @@ int main(int argc, char** argv) {
                  "network stages in channels-last memory format, comma-separated: backbone,gru,diffusion,spn")
       ->delimiter(',');
   bool no_stage_timing = false;
+  app.add_flag("--no-sample-correction{false}", config.sample_correction,
+               "leave out the pipeline's sample correction (postprocess)");
   app.add_flag("--no-stage-timing", no_stage_timing,
                "time only the whole frame (no device synchronisation at every stage boundary)");
   app.add_flag("--json", json, "print JSON instead of a table");

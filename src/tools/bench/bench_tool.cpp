@@ -54,6 +54,7 @@ BenchmarkResult run_latency_benchmark(const BenchmarkConfig& config) {
   options.cuda_graphs = config.cuda_graphs;
   options.channels_last = config.channels_last;
   options.stage_timing = config.stage_timing;
+  options.sample_correction.enabled = config.sample_correction;
   torch::manual_seed(0);  // random weights, when no weights file is given, are the same every run
   pipeline::CompletionPipeline completion(options);
 
@@ -94,6 +95,7 @@ std::string benchmark_to_json(const BenchmarkResult& r) {
   j["cuda_graphs"] = r.graphs;
   j["channels_last"] = r.config.channels_last;
   j["stage_timing"] = r.config.stage_timing;
+  j["sample_correction"] = r.config.sample_correction;
   j["iters"] = r.config.iters;
   j["warmup"] = r.config.warmup;
   j["threads"] = torch::get_num_threads();
@@ -120,7 +122,8 @@ std::string benchmark_to_text(const BenchmarkResult& r) {
   std::string stages;
   for (const auto& stage : r.config.channels_last) stages += (stages.empty() ? "" : ", ") + stage;
   out << "  CUDA graphs: " << r.graphs << "; channels-last stages: " << (stages.empty() ? "none" : stages)
-      << (r.config.stage_timing ? "" : "; stages not timed") << "\n";
+      << (r.config.stage_timing ? "" : "; stages not timed")
+      << (r.config.sample_correction ? "" : "; no sample correction") << "\n";
   out << std::fixed << std::setprecision(2);
   out << "  stage         median ms      p90 ms\n";
   for (std::size_t s = 0; s < pipeline::kPipelineStageCount; ++s) {

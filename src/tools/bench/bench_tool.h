@@ -31,6 +31,7 @@ struct BenchmarkConfig {
   bool cuda_graphs = false;               ///< replay a CUDA graph (the first warm-up frame captures it)
   std::vector<std::string> channels_last;  ///< network stages in NHWC (pipeline/memory_format.h)
   bool stage_timing = true;  ///< per-stage times (a GPU synchronises at every stage boundary)
+  bool sample_correction = true;  ///< the pipeline's sample correction (pipeline/sample_correction.h)
 };
 
 struct BenchmarkResult {
