@@ -28,7 +28,6 @@ int64_t box_radius(double sigma_px) {
 torch::Tensor box_mean(const torch::Tensor& x, int64_t k, int64_t dim) {
   const int64_t n = x.size(dim);
   auto shape = x.sizes().vec();
-  shape[dim] = 1;
   const auto sums = x.cumsum(dim);
   // table[j] = sum of x[0 .. j - k - 1], flat at 0 before the frame and at the total after it.
   shape[dim] = k + 1;
@@ -135,9 +134,9 @@ torch::Tensor correct_with_samples(const torch::Tensor& depth_mm, const torch::T
   // The network writes each sample into its own pixel, so the residual there says nothing about
   // its error around it. Measure it against the network's depth on the ring of pixels without a
   // sample round each one instead (wider than a network pixel, whose value an upsampling spreads).
-  const auto free = (inside & measured.logical_not()).to(torch::kFloat).view({1, 1, depth.size(1), depth.size(2)});
+  const auto sample_free = (inside & measured.logical_not()).to(torch::kFloat).view({1, 1, depth.size(1), depth.size(2)});
   const int64_t ring = std::max<int64_t>(1, std::llround(kRingNetworkPixels * std::max(1.0, network_pixel_px)));
-  auto around = torch::cat({depth.view_as(free) * free, free});  // [2,1,H,W]
+  auto around = torch::cat({depth.view_as(sample_free) * sample_free, sample_free});  // [2,1,H,W]
   around = box_mean(box_mean(around, ring, 2), ring, 3);
   const auto free_share = around[1][0];  // [H,W], share of the window without a sample
   const auto ring_depth = (around[0][0] / free_share.clamp_min(kNoWeight)).unsqueeze(0);
