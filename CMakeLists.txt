@@ -73,7 +73,7 @@ endoddc_core_component(io        DEPS yaml-cpp nlohmann_json::nlohmann_json)
 endoddc_core_component(diffusion)
 endoddc_core_component(data      DEPS ${OpenCV_LIBS} ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} nlohmann_json::nlohmann_json
                                 INCLUDES ${OpenCV_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
-endoddc_core_component(model     DEPS endoddc_core_diffusion endoddc_core_io)
+endoddc_core_component(model     DEPS endoddc_core_diffusion endoddc_core_data endoddc_core_io)
 endoddc_core_component(pipeline  DEPS endoddc_core_model endoddc_core_data endoddc_core_io)
 endoddc_core_component(eval      DEPS endoddc_core_pipeline endoddc_core_data endoddc_core_model endoddc_core_io
                                 ${OpenCV_LIBS} INCLUDES ${OpenCV_INCLUDE_DIRS})

@@ -10,7 +10,11 @@ namespace endoddc::model {
 namespace {
 
 TEST(ModelOptions, EveryPresetValidates) {
-  for (const auto& name : preset_names()) EXPECT_NO_THROW(preset(name).validate()) << name;
+  for (const auto& name : preset_names()) {
+    EXPECT_NO_THROW(preset(name).validate()) << name;
+    // The presets are the authors' network: no pre-fill.
+    EXPECT_EQ(preset(name).prefill, PrefillSource::kNone) << name;
+  }
   EXPECT_THROW(preset("huge"), std::invalid_argument);
 }
 
@@ -42,6 +46,7 @@ TEST(ModelOptions, JsonRoundTripKeepsEveryField) {
   o.diffusion.condition = diffusion::DiffusionCondition::kNone;
   o.backbone.pvt.embed_dims = {16, 32, 48, 64};
   o.seed = 99;
+  o.prefill = PrefillSource::kIpBasic;
   const auto json = model_options_to_json(o);
   const auto back = model_options_from_string(json, "round trip");
   EXPECT_EQ(model_options_to_json(back), json);
@@ -51,6 +56,7 @@ TEST(ModelOptions, JsonRoundTripKeepsEveryField) {
   EXPECT_EQ(back.backbone.pvt.embed_dims, (std::array<int64_t, 4>{16, 32, 48, 64}));
   EXPECT_EQ(back.diffusion.unet.channel_mult, o.diffusion.unet.channel_mult);
   EXPECT_EQ(back.seed, 99u);
+  EXPECT_EQ(back.prefill, PrefillSource::kIpBasic);
   EXPECT_NE(json.find("\"official_grid_width\""), std::string::npos);
 }
 
@@ -65,6 +71,7 @@ TEST(ModelOptions, BadDocumentsGiveClearErrors) {
   };
   EXPECT_NE(message_of("gru_itres: 3").find("gru_itres"), std::string::npos);
   EXPECT_NE(message_of("diffusion:\n  grid: square").find("diffusion.grid"), std::string::npos);
+  EXPECT_NE(message_of("prefill: bilinear").find("prefill"), std::string::npos);
   EXPECT_NE(message_of("gru_iters: many").find("wrong type"), std::string::npos);
   EXPECT_NE(message_of("gru_iters: 0").find("gru_iters"), std::string::npos);
   EXPECT_NE(message_of("preset: huge").find("huge"), std::string::npos);

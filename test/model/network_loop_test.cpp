@@ -37,6 +37,8 @@ TEST(NetworkLoop, ForwardTrainInEvalModeEqualsInfer) {
   for (const bool diffusion : {true, false}) {
     auto options = preset("tiny");
     options.use_diffusion = diffusion;
+    // The pre-fill is one more stage of the same loop; the plain network is the other case.
+    if (!diffusion) options.prefill = PrefillSource::kNearest;
     auto model = make_model(options);
     model->eval();
     const auto in = make_inputs();

@@ -69,6 +69,11 @@ struct SpnOptions {
   int64_t neighbors = 5;
 };
 
+/// A classical fill of the sparse depth that the backbone's depth stem sees instead of the sparse
+/// map (model/prefill.h). Not part of the authors' network: every preset leaves it off. DySPN
+/// still anchors on the measured samples themselves.
+enum class PrefillSource { kNone, kNearest, kIpBasic };
+
 /// The whole model. Defaults are the `paper` preset with the product's behaviour switches.
 struct ModelOptions {
   std::string preset = "paper";
@@ -79,6 +84,7 @@ struct ModelOptions {
   double grad_clamp = 1.0;   ///< |G| bound of the gradient GRU
   bool use_diffusion = true;
   uint64_t seed = 43;        ///< seeds the diffusion noise at inference
+  PrefillSource prefill = PrefillSource::kNone;
   /// The input size the model is trained at: the pipeline's default network size.
   int64_t input_height = 256;
   int64_t input_width = 320;
@@ -99,5 +105,8 @@ ModelOptions preset(const std::string& name);
 const char* to_string(DepthFormat v);
 /// Parses the lower-case names printed by to_string; throws std::invalid_argument otherwise.
 DepthFormat parse_depth_format(const std::string& s);
+const char* to_string(PrefillSource v);  ///< "none", "nearest", "ip_basic"
+/// Parses the names printed by to_string; throws std::invalid_argument otherwise.
+PrefillSource parse_prefill_source(const std::string& s);
 
 }  // namespace endoddc::model

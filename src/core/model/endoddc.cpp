@@ -2,6 +2,7 @@
 
 #include "endoddc/diffusion/seeded_noise.h"
 #include "endoddc/model/convex_upsample.h"
+#include "endoddc/model/prefill.h"
 
 namespace endoddc::model {
 
@@ -69,7 +70,7 @@ void EndoDdcImpl::run(const torch::Tensor& rgb, const torch::Tensor& sparse_dept
   BackboneOutput features;
   {
     ScopedStage stage(observer, Stage::kBackbone);
-    features = backbone_->forward(rgb, sparse_depth_mm);
+    features = backbone_->forward(rgb, prefill_depth(sparse_depth_mm, options_.prefill));
   }
   pass.train.init_depth = features.init_depth;
   const auto state = split_context(features.context, options_.hidden_dim, options_.context_dim);

@@ -131,6 +131,21 @@ void ModelOptions::validate() const {
 
 const char* to_string(DepthFormat v) { return v == DepthFormat::kLinear ? "linear" : "exp"; }
 
+const char* to_string(PrefillSource v) {
+  switch (v) {
+    case PrefillSource::kNearest: return "nearest";
+    case PrefillSource::kIpBasic: return "ip_basic";
+    case PrefillSource::kNone: break;
+  }
+  return "none";
+}
+
+PrefillSource parse_prefill_source(const std::string& s) {
+  for (auto v : {PrefillSource::kNone, PrefillSource::kNearest, PrefillSource::kIpBasic})
+    if (s == to_string(v)) return v;
+  throw std::invalid_argument("ModelOptions: prefill '" + s + "' is not one of none, nearest, ip_basic");
+}
+
 DepthFormat parse_depth_format(const std::string& s) {
   if (s == "linear") return DepthFormat::kLinear;
   if (s == "exp") return DepthFormat::kExp;

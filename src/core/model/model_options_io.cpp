@@ -19,6 +19,7 @@ void visit(V& v, ModelOptions& o) {
   v.field("grad_clamp", o.grad_clamp);
   v.field("use_diffusion", o.use_diffusion);
   v.field("seed", o.seed);
+  v.enum_field("prefill", o.prefill, parse_prefill_source);
   v.field("input_height", o.input_height);
   v.field("input_width", o.input_width);
   {

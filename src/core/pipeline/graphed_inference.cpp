@@ -30,6 +30,10 @@ std::string graph_capture_obstacle(const model::EndoDdc& model, const torch::Dev
   if (options.use_diffusion && options.diffusion.eta != 0.0) {
     return "DDIM with eta > 0 draws fresh host noise at every step, which a graph cannot replay";
   }
+  if (options.prefill != model::PrefillSource::kNone) {
+    return std::string("the model's '") + model::to_string(options.prefill) +
+           "' pre-fill runs on the host, which a graph cannot replay";
+  }
   return "";
 #endif
 }
