@@ -113,8 +113,11 @@ set(ENDODDC_TOOL_evaluate_DEPS endoddc_core_eval)
 set(ENDODDC_TOOL_train_DEPS endoddc_core_train)
 endoddc_add_tools()
 
-# The ROS wing (DESIGN.md §1): conversions and adapters (endoddc_ros), the nodelet plugin, the
-# standalone node and the bag tools. ROS headers are visible to these targets only.
+# The ROS wing (DESIGN.md §1), split like the core: the adapters (endoddc_ros: conversions,
+# frame input, parameters, bag source and writer, stats), the nodelet plugin (src/ros/nodelet/,
+# its class header private to it), and the ROS tools, one folder each under src/ros/tools/<tool>/
+# built as the core's tools are (endoddc_<tool> + endoddc_ros_tool_<tool>). ROS headers are visible
+# to these targets only.
 if(catkin_FOUND)
   find_package(PCL REQUIRED COMPONENTS common)
   file(GLOB endoddc_ros_sources CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/src/ros/*.cpp")
@@ -122,8 +125,7 @@ if(catkin_FOUND)
   target_include_directories(endoddc_ros PUBLIC "${PROJECT_SOURCE_DIR}/include")
   target_include_directories(endoddc_ros SYSTEM PUBLIC "${CATKIN_DEVEL_PREFIX}/include" ${catkin_INCLUDE_DIRS}
                              ${PCL_INCLUDE_DIRS})
-  # endoddc_tool_evaluate: the bag evaluator is endoddc_evaluate with another frame source.
-  target_link_libraries(endoddc_ros PUBLIC endoddc_core endoddc_tool_evaluate ${catkin_LIBRARIES} ${PCL_LIBRARIES})
+  target_link_libraries(endoddc_ros PUBLIC endoddc_core ${catkin_LIBRARIES} ${PCL_LIBRARIES})
   endoddc_use_torch(endoddc_ros)
   add_dependencies(endoddc_ros ${PROJECT_NAME}_generate_messages_cpp ${PROJECT_NAME}_gencfg)
 
@@ -131,17 +133,21 @@ if(catkin_FOUND)
   target_link_libraries(endoddc_nodelet PRIVATE endoddc_ros)
   endoddc_use_torch(endoddc_nodelet)
 
-  # ROS mains: src/ros/tools/<name>_main.cpp -> <name>.
-  file(GLOB endoddc_ros_mains CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/src/ros/tools/*_main.cpp")
+  # The bag evaluator is endoddc_evaluate with another frame source.
+  set(ENDODDC_TOOL_evaluate_bag_DEPS endoddc_ros endoddc_tool_evaluate)
+  file(GLOB endoddc_ros_tool_dirs LIST_DIRECTORIES true "${PROJECT_SOURCE_DIR}/src/ros/tools/*")
   set(ENDODDC_ROS_EXECUTABLES "")
-  foreach(main IN LISTS endoddc_ros_mains)
-    get_filename_component(name "${main}" NAME_WE)
-    string(REGEX REPLACE "_main$" "" name "${name}")
-    add_executable(${name} "${main}")
-    target_link_libraries(${name} PRIVATE endoddc_ros)
-    endoddc_use_torch(${name})
-    set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CATKIN_DEVEL_PREFIX}/lib/${PROJECT_NAME}")
-    list(APPEND ENDODDC_ROS_EXECUTABLES ${name})
+  foreach(dir IN LISTS endoddc_ros_tool_dirs)
+    if(NOT IS_DIRECTORY "${dir}")
+      continue()
+    endif()
+    endoddc_add_tool("${dir}" endoddc_ros_tool_ endoddc_ros)
+    get_filename_component(tool "${dir}" NAME)
+    if(TARGET endoddc_${tool})
+      set_target_properties(endoddc_${tool} PROPERTIES
+        RUNTIME_OUTPUT_DIRECTORY "${CATKIN_DEVEL_PREFIX}/lib/${PROJECT_NAME}")
+      list(APPEND ENDODDC_ROS_EXECUTABLES endoddc_${tool})
+    endif()
   endforeach()
 
   install(TARGETS endoddc_nodelet LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})

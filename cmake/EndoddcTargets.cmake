@@ -64,14 +64,17 @@ function(endoddc_core_component name)
   set(ENDODDC_CORE_COMPONENTS ${ENDODDC_CORE_COMPONENTS} ${target} PARENT_SCOPE)
 endfunction()
 
-# Every folder src/tools/<tool>/ holds a tiny <tool>_main.cpp, which becomes the executable
-# endoddc_<tool>, and the tool's logic in other .cpp files, which become the static library
-# endoddc_tool_<tool> that the executable and the tool's tests (test/tools/<tool>/) link.
+# Every folder src/tools/<tool>/ (and src/ros/tools/<tool>/ with catkin) holds a tiny
+# <tool>_main.cpp, which becomes the executable endoddc_<tool>, and the tool's logic in other .cpp
+# files, which become the static library endoddc_tool_<tool> (endoddc_ros_tool_<tool>) that the
+# executable and the tool's tests (test/tools/<tool>/, test/ros/tools/<tool>/) link; the folder
+# above the tools' folders is on their include path ("evaluate/evaluate_tool.h").
 # src/tools/common/ (no main) is the library every tool links: the one error boundary of mains.
-# ENDODDC_TOOL_<tool>_DEPS names the core components a tool needs (default: the whole core).
-function(endoddc_add_tool_library target sources deps)
+# ENDODDC_TOOL_<tool>_DEPS names the libraries a tool needs instead of the default (the whole core
+# for a core tool, endoddc_ros for a ROS tool).
+function(endoddc_add_tool_library target sources deps include_root)
   add_library(${target} STATIC ${sources})
-  target_include_directories(${target} PUBLIC "${PROJECT_SOURCE_DIR}/src/tools")
+  target_include_directories(${target} PUBLIC "${include_root}")
   target_link_libraries(${target} PUBLIC ${deps})
   if(TARGET CLI11::CLI11)
     target_link_libraries(${target} PUBLIC CLI11::CLI11)
@@ -80,35 +83,43 @@ function(endoddc_add_tool_library target sources deps)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
 endfunction()
 
+# endoddc_add_tool(<folder> <library prefix> <default deps>): the library <prefix><tool> and the
+# executable endoddc_<tool> of one tool folder (each only where the folder has sources for it).
+function(endoddc_add_tool dir prefix default_deps)
+  get_filename_component(tool "${dir}" NAME)
+  get_filename_component(include_root "${dir}" DIRECTORY)
+  file(GLOB mains CONFIGURE_DEPENDS "${dir}/*_main.cpp")
+  file(GLOB sources CONFIGURE_DEPENDS "${dir}/*.cpp")
+  if(mains)
+    list(REMOVE_ITEM sources ${mains})
+  endif()
+  if(DEFINED ENDODDC_TOOL_${tool}_DEPS)
+    set(deps ${ENDODDC_TOOL_${tool}_DEPS})
+  else()
+    set(deps ${default_deps})
+  endif()
+  list(APPEND deps endoddc_tool_common)
+  if(sources)
+    endoddc_add_tool_library(${prefix}${tool} "${sources}" "${deps}" "${include_root}")
+    set(deps ${prefix}${tool})
+  endif()
+  if(mains)
+    add_executable(endoddc_${tool} ${mains})
+    target_link_libraries(endoddc_${tool} PRIVATE ${deps})
+    target_include_directories(endoddc_${tool} PRIVATE "${include_root}")
+    endoddc_use_torch(endoddc_${tool})
+  endif()
+endfunction()
+
+# The core's tools: src/tools/common/ and every other folder of src/tools/.
 function(endoddc_add_tools)
   file(GLOB common_sources CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/src/tools/common/*.cpp")
-  endoddc_add_tool_library(endoddc_tool_common "${common_sources}" "")
+  endoddc_add_tool_library(endoddc_tool_common "${common_sources}" "" "${PROJECT_SOURCE_DIR}/src/tools")
   file(GLOB tool_dirs LIST_DIRECTORIES true "${PROJECT_SOURCE_DIR}/src/tools/*")
   foreach(dir IN LISTS tool_dirs)
     get_filename_component(tool "${dir}" NAME)
-    if(NOT IS_DIRECTORY "${dir}" OR tool STREQUAL "common")
-      continue()
-    endif()
-    file(GLOB mains CONFIGURE_DEPENDS "${dir}/*_main.cpp")
-    file(GLOB sources CONFIGURE_DEPENDS "${dir}/*.cpp")
-    if(mains)
-      list(REMOVE_ITEM sources ${mains})
-    endif()
-    if(DEFINED ENDODDC_TOOL_${tool}_DEPS)
-      set(deps ${ENDODDC_TOOL_${tool}_DEPS})
-    else()
-      set(deps endoddc_core)
-    endif()
-    list(APPEND deps endoddc_tool_common)
-    if(sources)
-      endoddc_add_tool_library(endoddc_tool_${tool} "${sources}" "${deps}")
-      set(deps endoddc_tool_${tool})
-    endif()
-    if(mains)
-      add_executable(endoddc_${tool} ${mains})
-      target_link_libraries(endoddc_${tool} PRIVATE ${deps})
-      target_include_directories(endoddc_${tool} PRIVATE "${PROJECT_SOURCE_DIR}/src/tools")
-      endoddc_use_torch(endoddc_${tool})
+    if(IS_DIRECTORY "${dir}" AND NOT tool STREQUAL "common")
+      endoddc_add_tool("${dir}" endoddc_tool_ endoddc_core)
     endif()
   endforeach()
 endfunction()

@@ -26,6 +26,7 @@ pipeline:
   cudnn_benchmark: true  # cuDNN picks its fastest algorithms per shape (CUDA only, process-wide)
   channels_last: []    # stages in NHWC memory format: backbone, gru, diffusion, spn
   stage_timing: true   # per-stage times in ~stats (a GPU synchronises at every stage boundary)
+  allow_cpu_fallback: false  # device cuda without a usable GPU: run fp32 on the CPU (warning) instead of failing
 sparse_input: image    # image (sparse_depth/image_rect) | points (sparse_points, any frame, via tf2)
 sync:
   exact: false         # ExactTime instead of ApproximateTime
@@ -43,4 +44,3 @@ diagnostics:
   warn_drop_ratio: 0.5
   warn_residual_mm: 2.0
   stale_after_s: 5.0
-allow_cpu_fallback: false

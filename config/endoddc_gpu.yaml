@@ -1,7 +1,7 @@
 # The nodelet on a GPU: the shipped model in bf16 autocast, replayed as a CUDA graph for the
 # network size. Keys not given keep config/endoddc.yaml's defaults (see there).
 #   roslaunch endoddc endoddc.launch config:=$(rospack find endoddc)/config/endoddc_gpu.yaml
-# With allow_cpu_fallback a machine without a usable GPU runs fp32 on the CPU instead.
+# With pipeline.allow_cpu_fallback a machine without a usable GPU runs fp32 on the CPU instead.
 pipeline:
   device: cuda
   precision: bf16      # mixed precision; quantiles, normalisation, softmax, timestep embedding and DySPN stay fp32

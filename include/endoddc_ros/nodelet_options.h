@@ -51,9 +51,6 @@ struct NodeletOptions {
   SyncOptions sync;
   OutputOptions output;
   DiagnosticsOptions diagnostics;
-  /// `pipeline.device: cuda` on a machine without CUDA: fall back to the CPU with a warning instead
-  /// of failing to load.
-  bool allow_cpu_fallback = false;
 
   /// The nodelet's pipeline defaults: the shipped model, two threads, the self-check on.
   static endoddc::pipeline::PipelineOptions default_pipeline();
@@ -85,24 +82,11 @@ void visit(V& v, DiagnosticsOptions& o) {
 }
 template <typename V>
 void visit(V& v, NodeletOptions& o) {
-  {
-    auto c = v.child("pipeline");
-    visit(c, o.pipeline);
-  }
+  visit_child(v, "pipeline", o.pipeline);
   v.enum_field("sparse_input", o.sparse_input, parse_sparse_input);
-  {
-    auto c = v.child("sync");
-    visit(c, o.sync);
-  }
-  {
-    auto c = v.child("output");
-    visit(c, o.output);
-  }
-  {
-    auto c = v.child("diagnostics");
-    visit(c, o.diagnostics);
-  }
-  v.field("allow_cpu_fallback", o.allow_cpu_fallback);
+  visit_child(v, "sync", o.sync);
+  visit_child(v, "output", o.output);
+  visit_child(v, "diagnostics", o.diagnostics);
 }
 
 /// Parses and validates a YAML/JSON document; absent keys keep the defaults above.

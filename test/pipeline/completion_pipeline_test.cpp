@@ -6,7 +6,9 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <thread>
 
 #include "endoddc/common/autocast_state.h"
 #include "endoddc/data/random.h"
@@ -151,6 +153,9 @@ TEST(CompletionPipeline, EveryInputRouteGivesTheSameDepth) {
   points.sparse_depth_mm = torch::Tensor();
   const auto from_points = pipeline.complete(points);
   EXPECT_TRUE(torch::equal(from_points.depth_mm, reference.depth_mm));
+  // The result carries the samples on the input grid, projected once, whichever route they took.
+  EXPECT_TRUE(torch::equal(reference.sparse_depth_mm, frame.input.sparse_depth_mm.to(torch::kFloat32)));
+  EXPECT_TRUE(torch::equal(from_points.sparse_depth_mm, reference.sparse_depth_mm));
   // The same image in BGR order.
   CompletionInput bgr = frame.input;
   bgr.image = frame.input.image.flip({2}).contiguous();
@@ -365,6 +370,114 @@ TEST(CompletionPipeline, TheSamplingScheduleIsAKnobOverTheSameWeights) {
   EXPECT_THROW(pipeline_options_from_string("sampling: {spacing: linspace}\n", "bad.yaml"), io::ConfigError);
   const auto parsed = pipeline_options_from_string("sampling: {preset: reference, start_step: 299}\n", "ok.yaml");
   EXPECT_EQ(resolve_sampling(diffusion::DiffusionOptions{}, parsed.sampling).start_step, 299);
+}
+
+TEST(CompletionPipeline, ARequestedScheduleIsCheckedAtOnceAndAppliedAtTheNextFrame) {
+  const auto frame = make_frame(64, 96);
+  auto two = DiffusionSampling{};
+  two.steps = 2;
+  two.spacing = "trailing";
+  CompletionPipeline direct(make_model(), options_for(64, 96));
+  direct.set_sampling(two);
+  const auto expected = direct.complete(frame.input).depth_mm;
+
+  CompletionPipeline pipeline(make_model(), options_for(64, 96));
+  const auto trained = pipeline.sampling_status();
+  EXPECT_TRUE(trained.is_trained);
+  EXPECT_FALSE(trained.pending);
+  EXPECT_EQ(trained.in_use, "4 DDIM steps, leading spacing, whole schedule");
+  EXPECT_EQ(trained.trained, trained.in_use);
+
+  // A schedule the model rejects is refused at the request and leaves everything as it was.
+  auto bad = DiffusionSampling{};
+  bad.steps = 3;
+  bad.spacing = "leading";  // 1000 % 3 != 0
+  EXPECT_THROW(pipeline.request_sampling(bad), io::ConfigError);
+  EXPECT_FALSE(pipeline.sampling_status().pending);
+
+  // Asked for from another thread while this one completes frames: the frame in flight keeps the
+  // old schedule, the next one runs the new schedule, bit for bit as set_sampling does.
+  SamplingStatus promised;
+  std::thread asker([&] { promised = pipeline.request_sampling(two); });
+  const auto during = pipeline.complete(frame.input).depth_mm;
+  asker.join();
+  EXPECT_EQ(promised.in_use, "2 DDIM steps, trailing spacing, whole schedule");
+  EXPECT_FALSE(promised.is_trained);
+  EXPECT_EQ(promised.trained, trained.in_use);
+  EXPECT_EQ(pipeline.model_options().diffusion.sampling_steps, pipeline.sampling_status().pending ? 4 : 2);
+  const auto after = pipeline.complete(frame.input).depth_mm;
+  EXPECT_TRUE(torch::equal(after, expected));
+  const auto now = pipeline.sampling_status();
+  EXPECT_FALSE(now.pending);
+  EXPECT_EQ(now.in_use, promised.in_use);
+  EXPECT_FALSE(now.is_trained);
+  EXPECT_EQ(now.sampling.steps, 2);
+  (void)during;
+}
+
+TEST(CompletionPipeline, CpuFallbackIsAPipelineOption) {
+  if (torch::cuda::is_available()) GTEST_SKIP() << "this machine has CUDA: there is nothing to fall back from";
+  auto options = options_for(64, 96);
+  options.model = "tiny";
+  options.device = "cuda";
+  options.precision = "bf16";
+  options.cuda_graphs = true;
+  EXPECT_THROW(CompletionPipeline{options}, io::ConfigError);
+  options.allow_cpu_fallback = true;
+  CompletionPipeline pipeline(options);
+  EXPECT_TRUE(pipeline.device().is_cpu());
+  EXPECT_EQ(pipeline.precision(), Precision::kFp32);
+  EXPECT_EQ(pipeline.graph_status(), "off");
+  EXPECT_NE(pipeline.cpu_fallback().find("'cuda'"), std::string::npos);
+  EXPECT_TRUE(pipeline.complete(make_frame(64, 96).input).valid.any().item<bool>());
+  options.device = "cpu";
+  options.cuda_graphs = false;
+  EXPECT_EQ(CompletionPipeline(options).cpu_fallback(), "");
+}
+
+TEST(CompletionPipeline, APresetsRandomWeightsComeFromTheModelsSeed) {
+  auto options = options_for(64, 96);
+  options.model = "tiny";
+  torch::manual_seed(1);
+  const auto before = torch::rand({4});
+  torch::manual_seed(1);
+  CompletionPipeline a(options);
+  // The process's own stream goes on where it was.
+  EXPECT_TRUE(torch::equal(torch::rand({4}), before));
+  torch::manual_seed(2);
+  CompletionPipeline b(options);
+  for (const auto& p : a.model()->named_parameters()) {
+    EXPECT_TRUE(torch::equal(p.value(), b.model()->named_parameters()[p.key()])) << p.key();
+  }
+  // Another seed, other weights.
+  options.model = "";
+  auto yaml = std::filesystem::temp_directory_path() / ("endoddc_seed_" + std::to_string(getpid()) + ".yaml");
+  {
+    std::ofstream out(yaml);
+    out << "preset: tiny\nseed: 44\n";
+  }
+  options.model = yaml.string();
+  CompletionPipeline c(options);
+  std::filesystem::remove(yaml);
+  EXPECT_FALSE(torch::equal(c.model()->named_parameters()["backbone.conv1_rgb.0.weight"],
+                            a.model()->named_parameters()["backbone.conv1_rgb.0.weight"]));
+}
+
+TEST(CompletionPipeline, IntegerBuffersStayIntegral) {
+  CompletionPipeline pipeline(make_model(), options_for(64, 96));
+  auto options = options_for(64, 96);
+  options.model = "tiny";
+  CompletionPipeline loaded(options);
+  int64_t counters = 0;
+  for (auto* p : {&pipeline, &loaded}) {
+    for (const auto& b : p->model()->named_buffers()) {
+      if (b.key().find("num_batches_tracked") == std::string::npos) continue;
+      EXPECT_EQ(b.value().scalar_type(), torch::kLong) << b.key();
+      ++counters;
+    }
+    for (const auto& t : p->model()->parameters()) EXPECT_EQ(t.scalar_type(), torch::kFloat);
+  }
+  EXPECT_GT(counters, 0);
 }
 
 TEST(CompletionPipeline, LoadsWeightsWithTheirOptionsAndKeepsTheTrainersMode) {

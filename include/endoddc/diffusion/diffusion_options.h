@@ -115,8 +115,7 @@ void visit(V& v, DiffusionOptions& o) {
   v.field("quantile_high", o.quantile_high);
   v.field("official_grid_height", o.official_grid_height);
   v.field("official_grid_width", o.official_grid_width);
-  auto unet = v.child("unet");
-  visit(unet, o.unet);
+  visit_child(v, "unet", o.unet);
 }
 
 }  // namespace endoddc::diffusion

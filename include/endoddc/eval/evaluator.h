@@ -151,8 +151,7 @@ template <typename V>
 void visit(V& v, EvaluatorOptions& o) {
   v.field("points", o.points);
   v.field("seed", o.seed);
-  auto sensor = v.child("sensor");
-  visit(sensor, o.sensor);
+  visit_child(v, "sensor", o.sensor);
   v.field("baselines", o.baselines);
   v.field("out_dir", o.out_dir);
   v.field("panel_frames", o.panel_frames);

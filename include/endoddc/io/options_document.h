@@ -6,7 +6,7 @@
 //     template <typename V> void visit(V& v, MyOptions& o) {
 //       v.field("threads", o.threads);
 //       v.enum_field("mode", o.mode, parse_mode);   // to_string(o.mode) found by ADL
-//       auto child = v.child("nested");  visit(child, o.nested);
+//       visit_child(v, "nested", o.nested);          // the mapping `nested:` through o.nested's visit()
 //     }
 //
 // The same visit() drives OptionsReader (YAML or JSON text -> struct; unknown keys, wrong types and
@@ -103,6 +103,18 @@ class OptionsWriter {
  private:
   OrderedJson& json_;
 };
+
+/// A child mapping visited by its own struct's visit(): `auto child = v.child(key); visit(child,
+/// value);` in one call, for OptionsReader and OptionsWriter alike. Call it unqualified from a
+/// visit() template: V makes argument-dependent lookup find it here, so a header declaring options
+/// need not include this one. visit() is found the same way, in T's namespace (a child struct of
+/// another component, e.g. pipeline::PipelineOptions under a ROS struct). A reader's child checks
+/// its unknown keys when it goes out of scope, that is before visit_child returns.
+template <typename V, typename T>
+void visit_child(V& v, const char* key, T& value) {
+  auto child = v.child(key);
+  visit(child, value);
+}
 
 /// Parses YAML or JSON text (JSON is YAML); the root must be a mapping or empty. ConfigError
 /// otherwise, naming `source`.

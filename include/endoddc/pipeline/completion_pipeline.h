@@ -12,6 +12,8 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -58,6 +60,9 @@ struct CompletionResult {
   torch::Tensor valid;     ///< [H,W] bool CPU: supported and within [min_depth_mm, max_depth_mm]
   torch::Tensor supported; ///< [H,W] bool CPU: pixels the network sees (all but a crop's cut-off)
   data::Intrinsics K;      ///< = the input's intrinsics (the output lies on the input grid)
+  /// [H,W] float32 CPU mm: every sample of the frame on the input grid as the pipeline read it
+  /// (points projected), the self-check's held-out ones included; 0 = none.
+  torch::Tensor sparse_depth_mm;
   int64_t sparse_count = 0;  ///< valid sparse samples in the frame (after projection of points)
   int64_t sparse_used = 0;   ///< of them given to the network (all but the self-check's held-out ones)
   SparseResidual residual;   ///< at the samples the network was given (all but the held-out ones)
@@ -98,6 +103,9 @@ struct PipelineOptions {
   /// Time every stage (on a GPU this synchronises at each stage boundary, which costs throughput);
   /// false: only the total, pre- and post-processing. A graph replay has no network stages.
   bool stage_timing = true;
+  /// `device: cuda` on a machine without a usable CUDA device: run on the CPU (in fp32, without
+  /// CUDA graphs) instead of failing; cpu_fallback() says so. Models the pipeline loads itself only.
+  bool allow_cpu_fallback = false;
 
   /// Throws io::ConfigError naming the field for an inconsistent value.
   void validate() const;
@@ -116,22 +124,32 @@ void visit(V& v, PipelineOptions& o) {
   v.enum_field("fit", o.fit, parse_fit_mode);
   v.field("min_depth_mm", o.min_depth_mm);
   v.field("max_depth_mm", o.max_depth_mm);
-  auto sample_correction = v.child("sample_correction");
-  visit(sample_correction, o.sample_correction);
-  auto self_check = v.child("self_check");
-  visit(self_check, o.self_check);
-  auto sampling = v.child("sampling");
-  visit(sampling, o.sampling);
+  visit_child(v, "sample_correction", o.sample_correction);
+  visit_child(v, "self_check", o.self_check);
+  visit_child(v, "sampling", o.sampling);
   v.field("cuda_graphs", o.cuda_graphs);
   v.field("cudnn_benchmark", o.cudnn_benchmark);
   v.field("channels_last", o.channels_last);
   v.field("stage_timing", o.stage_timing);
+  v.field("allow_cpu_fallback", o.allow_cpu_fallback);
 }
 
 /// PipelineOptions from a YAML/JSON document (absent keys keep their defaults), validated.
 /// Throws io::ConfigError naming the source and the key.
 PipelineOptions pipeline_options_from_string(const std::string& document, const std::string& source = "<string>");
 std::string pipeline_options_to_json(const PipelineOptions& options);
+
+/// The diffusion schedule a pipeline runs, for logs and diagnostics.
+struct SamplingStatus {
+  std::string in_use;   ///< describe_sampling of the schedule in use
+  std::string trained;  ///< the same for the schedule stored with the model
+  /// Whether the two visit the same timesteps (another schedule costs accuracy: diffusion_sampling.h).
+  bool is_trained = true;
+  /// A request_sampling not yet applied (it takes effect at the next complete()).
+  bool pending = false;
+  /// The last schedule set or accepted by request_sampling, as asked for.
+  DiffusionSampling sampling;
+};
 
 class CompletionPipeline {
  public:
@@ -152,6 +170,16 @@ class CompletionPipeline {
   /// the model). Throws io::ConfigError, changing nothing, for one the model rejects. Not
   /// concurrent with complete().
   void set_sampling(const DiffusionSampling& sampling);
+  /// The same from another thread (a ROS reconfigure callback while a worker completes frames):
+  /// checked at once (io::ConfigError, nothing changed, for one the model rejects) and applied at
+  /// the start of the next complete(). A later request replaces one not yet applied. Returns the
+  /// status as it will be once applied.
+  SamplingStatus request_sampling(const DiffusionSampling& sampling);
+  /// The schedule in use and the trained one. Thread-safe.
+  SamplingStatus sampling_status() const;
+  /// Why the pipeline runs on the CPU although options.device named a CUDA device
+  /// (allow_cpu_fallback), or "" when it runs where it was asked to.
+  const std::string& cpu_fallback() const { return cpu_fallback_; }
 
   const PipelineOptions& options() const { return options_; }
   const model::ModelOptions& model_options() const { return model_->options(); }
@@ -178,7 +206,16 @@ class CompletionPipeline {
   diffusion::DiffusionOptions stored_diffusion_;  // the model's own schedule, before `sampling`
   std::unique_ptr<GraphedInference> graph_;     // the captured network, when cuda_graphs is on
   std::string graph_failure_;                   // why capture failed (eager from then on)
+  std::string cpu_fallback_;
+  // A schedule asked for by request_sampling and the status, shared with other threads.
+  mutable std::mutex sampling_mutex_;
+  std::optional<DiffusionSampling> requested_sampling_;
+  SamplingStatus sampling_status_;
 
+  model::ModelOptions trained_options_;  // the model's options with its stored schedule; fixed
+
+  void apply_requested_sampling();
+  SamplingStatus status_for(const DiffusionSampling& sampling) const;
   void configure();
   // The network on the device inputs: a graph replay when one is (or can be) captured, else eager.
   torch::Tensor run_network(const torch::Tensor& rgb, const torch::Tensor& sparse_mm, DeviceStageTimer& timer,

@@ -45,6 +45,10 @@ bool same_schedule(const diffusion::DiffusionOptions& a, const diffusion::Diffus
 diffusion::DiffusionOptions resolve_sampling(const diffusion::DiffusionOptions& model_diffusion,
                                              const DiffusionSampling& sampling);
 
+/// Throws io::ConfigError when the model (whose stored schedule is `model_diffusion`) would reject
+/// `sampling`; touches no model, so it may run beside one that is completing a frame.
+void check_sampling(const diffusion::DiffusionOptions& model_diffusion, const DiffusionSampling& sampling);
+
 /// Switches `model` to the resolved schedule. Throws io::ConfigError (the model unchanged) when the
 /// model rejects it (e.g. a start step with noise initialisation).
 void apply_sampling(model::EndoDdc& model, const diffusion::DiffusionOptions& model_diffusion,

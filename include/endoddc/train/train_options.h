@@ -129,10 +129,7 @@ void visit(V& v, TrainDataOptions& o) {
   v.field("split", o.split);
   v.field("points", o.points);
   v.field("sensor_range", o.sensor_range);
-  {
-    auto sensors = v.child("sensors");
-    visit(sensors, o.sensors);
-  }
+  visit_child(v, "sensors", o.sensors);
   v.field("frames", o.frames);
   v.field("val_frames", o.val_frames);
   v.field("seed", o.seed);
@@ -168,28 +165,16 @@ void visit(V& v, LossOptions& o) {
 
 template <typename V>
 void visit(V& v, TrainOptions& o) {
-  {
-    auto data = v.child("data");
-    visit(data, o.data);
-  }
+  visit_child(v, "data", o.data);
   v.field("model", o.model);
   v.field("init_weights", o.init_weights);
   v.field("init_prefix", o.init_prefix);
-  {
-    auto optimizer = v.child("optimizer");
-    visit(optimizer, o.optimizer);
-  }
-  {
-    auto schedule = v.child("schedule");
-    visit(schedule, o.schedule);
-  }
+  visit_child(v, "optimizer", o.optimizer);
+  visit_child(v, "schedule", o.schedule);
   v.field("epochs", o.epochs);
   v.field("batch_size", o.batch_size);
   v.field("max_steps", o.max_steps);
-  {
-    auto loss = v.child("loss");
-    visit(loss, o.loss);
-  }
+  visit_child(v, "loss", o.loss);
   v.field("checkpoint_every_steps", o.checkpoint_every_steps);
   v.field("keep_checkpoints", o.keep_checkpoints);
   v.field("max_consecutive_nonfinite", o.max_consecutive_nonfinite);

@@ -60,10 +60,7 @@ void visit(V& v, ModelOptions& o) {
     u.field("head_channels", o.update.head_channels);
     u.field("mask_channels", o.update.mask_channels);
   }
-  {
-    auto d = v.child("diffusion");
-    diffusion::visit(d, o.diffusion);
-  }
+  visit_child(v, "diffusion", o.diffusion);
   {
     auto sp = v.child("spn");
     sp.field("iterations", o.spn.iterations);

@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <sstream>
 
+#include <ATen/CPUGeneratorImpl.h>
+
 #include "endoddc/common/depth_constants.h"
 #include "endoddc/data/baselines.h"
 #include "endoddc/data/depth_sample.h"
@@ -20,6 +22,30 @@
 
 namespace endoddc::pipeline {
 namespace {
+
+// A preset's random weights drawn from the model's own seed (ModelOptions::seed), so two runs of
+// one preset give the same numbers; the process's generator is left where it was.
+model::EndoDdc model_with_seeded_weights(const model::ModelOptions& options) {
+  auto generator = at::detail::getDefaultCPUGenerator();
+  const auto saved = generator.get_state();
+  torch::manual_seed(options.seed);
+  model::EndoDdc model(options);
+  generator.set_state(saved);
+  return model;
+}
+
+// Module::to(device, dtype) would also cast the integer buffers (BatchNorm's
+// num_batches_tracked) to float: only floating-point tensors are cast here.
+void to_device_in_float32(torch::nn::Module& module, const torch::Device& device) {
+  module.to(device);
+  torch::NoGradGuard no_grad;
+  for (auto& t : module.parameters()) {
+    if (t.is_floating_point() && t.scalar_type() != torch::kFloat) t.set_data(t.to(torch::kFloat));
+  }
+  for (auto& t : module.buffers()) {
+    if (t.is_floating_point() && t.scalar_type() != torch::kFloat) t.set_data(t.to(torch::kFloat));
+  }
+}
 
 std::string shape_text(const torch::Tensor& t) {
   std::ostringstream out;
@@ -173,6 +199,13 @@ std::string pipeline_options_to_json(const PipelineOptions& options) { return io
 
 CompletionPipeline::CompletionPipeline(const PipelineOptions& options) : options_(options) {
   options_.validate();
+  if (options_.allow_cpu_fallback && options_.device.rfind("cuda", 0) == 0 && !torch::cuda::is_available()) {
+    cpu_fallback_ = "device '" + options_.device + "' is not available (this libtorch sees no CUDA device)";
+    options_.device = "cpu";
+    // Reduced precision is a GPU speed option; the CPU runs what the model was trained in.
+    options_.precision = "fp32";
+    options_.cuda_graphs = false;
+  }
   device_ = parse_device(options_.device);
   precision_ = parse_precision(options_.precision);
   check_precision_supported(precision_, device_);
@@ -180,7 +213,7 @@ CompletionPipeline::CompletionPipeline(const PipelineOptions& options) : options
     model_ = load_shipped_model().model;
     model_name_ = kShippedModelName;
   } else if (options_.weights.empty()) {
-    model_ = model::EndoDdc(model::resolve_model_options(options_.model));
+    model_ = model_with_seeded_weights(model::resolve_model_options(options_.model));
     model_name_ = options_.model + " (random weights)";
   } else {
     if (!std::filesystem::exists(options_.weights)) {
@@ -219,6 +252,48 @@ void CompletionPipeline::set_sampling(const DiffusionSampling& sampling) {
   // A graph holds the kernels of the old schedule: capture again at the next frame.
   graph_.reset();
   graph_failure_.clear();
+  auto status = status_for(sampling);
+  std::lock_guard<std::mutex> lock(sampling_mutex_);
+  status.pending = requested_sampling_.has_value();
+  if (status.pending) status.sampling = sampling_status_.sampling;
+  sampling_status_ = status;
+}
+
+SamplingStatus CompletionPipeline::request_sampling(const DiffusionSampling& sampling) {
+  // Reads only what construction fixed (the stored schedule), never the model the worker runs.
+  auto status = status_for(sampling);
+  status.pending = true;
+  std::lock_guard<std::mutex> lock(sampling_mutex_);
+  requested_sampling_ = sampling;
+  sampling_status_.pending = true;
+  sampling_status_.sampling = sampling;
+  return status;
+}
+
+SamplingStatus CompletionPipeline::sampling_status() const {
+  std::lock_guard<std::mutex> lock(sampling_mutex_);
+  return sampling_status_;
+}
+
+SamplingStatus CompletionPipeline::status_for(const DiffusionSampling& sampling) const {
+  check_sampling(stored_diffusion_, sampling);
+  auto in_use = trained_options_;
+  in_use.diffusion = resolve_sampling(stored_diffusion_, sampling);
+  SamplingStatus status;
+  status.in_use = describe_sampling(in_use);
+  status.trained = describe_sampling(trained_options_);
+  status.is_trained = !in_use.use_diffusion || same_schedule(in_use.diffusion, stored_diffusion_);
+  status.sampling = sampling;
+  return status;
+}
+
+void CompletionPipeline::apply_requested_sampling() {
+  std::optional<DiffusionSampling> requested;
+  {
+    std::lock_guard<std::mutex> lock(sampling_mutex_);
+    requested.swap(requested_sampling_);
+  }
+  if (requested) set_sampling(*requested);
 }
 
 std::string CompletionPipeline::graph_status() const {
@@ -235,10 +310,11 @@ void CompletionPipeline::configure() {
     if (!obstacle.empty()) throw io::ConfigError("pipeline option 'cuda_graphs': " + obstacle);
   }
   stored_diffusion_ = model_->options().diffusion;
-  apply_sampling(model_, stored_diffusion_, options_.sampling);
+  trained_options_ = model_->options();
+  set_sampling(options_.sampling);
   if (options_.threads > 0) torch::set_num_threads(static_cast<int>(options_.threads));
   // Weights stay float32: reduced precision is autocast's business (precision.h).
-  model_->to(device_, torch::kFloat);
+  to_device_in_float32(*model_, device_);
   network_height_ = options_.network_height > 0 ? options_.network_height : model_->options().input_height;
   network_width_ = options_.network_width > 0 ? options_.network_width : model_->options().input_width;
   int64_t parameters = 0;
@@ -271,6 +347,7 @@ torch::Tensor CompletionPipeline::run_network(const torch::Tensor& rgb, const to
 }
 
 CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
+  apply_requested_sampling();  // checked when it was asked for
   const auto started = std::chrono::steady_clock::now();
   DeviceStageTimer timer(device_);
   CompletionResult result;
@@ -281,6 +358,7 @@ CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
   const auto rgb = image_to_rgb(input.image, input.channel_order);  // [3,H,W] in [0,1]
   const int64_t height = rgb.size(1), width = rgb.size(2);
   const auto sparse_mm = sparse_to_image(input, height, width);  // [1,H,W]
+  result.sparse_depth_mm = sparse_mm[0].to(torch::kCPU, torch::kFloat32).contiguous();
   result.sparse_count = (sparse_mm > kValidDepthThresholdMm).sum().item<int64_t>();
   if (result.sparse_count == 0) throw InputError("no sparse depth sample in the frame");
   // The samples the network gets: all, or all but the self-check's held-out ones.

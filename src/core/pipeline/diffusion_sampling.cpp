@@ -40,6 +40,14 @@ bool same_schedule(const diffusion::DiffusionOptions& a, const diffusion::Diffus
   return diffusion::ddim_timesteps(a) == diffusion::ddim_timesteps(b);
 }
 
+void check_sampling(const diffusion::DiffusionOptions& model_diffusion, const DiffusionSampling& sampling) {
+  try {
+    resolve_sampling(model_diffusion, sampling).validate();
+  } catch (const std::invalid_argument& e) {
+    throw io::ConfigError(std::string("sampling: ") + e.what());
+  }
+}
+
 void apply_sampling(model::EndoDdc& model, const diffusion::DiffusionOptions& model_diffusion,
                     const DiffusionSampling& sampling) {
   const auto resolved = resolve_sampling(model_diffusion, sampling);

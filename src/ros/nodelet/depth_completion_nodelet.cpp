@@ -1,8 +1,7 @@
-#include "endoddc_ros/depth_completion_nodelet.h"
+#include "depth_completion_nodelet.h"
 
 #include <chrono>
 #include <cmath>
-#include <filesystem>
 #include <stdexcept>
 
 #include <boost/bind/bind.hpp>
@@ -48,7 +47,7 @@ NodeletOptions DepthCompletionNodelet::read_options() {
     options.sparse_input = parse_sparse_input(sparse_input);
   }
   bool flag = false;
-  if (pnh.getParam("allow_cpu_fallback", flag)) options.allow_cpu_fallback = flag;
+  if (pnh.getParam("allow_cpu_fallback", flag)) options.pipeline.allow_cpu_fallback = flag;
   if (pnh.getParam("sync/exact", flag)) options.sync.exact = flag;
   // The output options may also come one by one (the names of dynamic_reconfigure's knobs).
   if (pnh.getParam("cloud", flag)) options.output.cloud = flag;
@@ -67,31 +66,18 @@ NodeletOptions DepthCompletionNodelet::read_options() {
 }
 
 void DepthCompletionNodelet::create_pipeline() {
-  auto& p = options_.pipeline;
-  if (p.device.rfind("cuda", 0) == 0 && !torch::cuda::is_available()) {
-    if (!options_.allow_cpu_fallback) {
-      throw endoddc::io::ConfigError("parameter 'device' is '" + p.device +
-                                     "' but this machine has no usable CUDA device (set allow_cpu_fallback to run "
-                                     "on the CPU)");
-    }
-    NODELET_WARN("device '%s' is not available: falling back to the CPU (allow_cpu_fallback)", p.device.c_str());
-    p.device = "cpu";
-    if (p.precision == "fp16") p.precision = "fp32";
-    p.cuda_graphs = false;  // CUDA only
-  }
-  if (!p.weights.empty() && !std::filesystem::exists(p.weights)) {
-    throw endoddc::io::ConfigError("parameter 'weights': file '" + p.weights + "' does not exist");
-  }
+  const auto& p = options_.pipeline;
   pipeline_ = std::make_unique<endoddc::pipeline::CompletionPipeline>(p);
+  if (!pipeline_->cpu_fallback().empty()) {
+    NODELET_WARN("%s: running on the CPU in fp32 (allow_cpu_fallback)", pipeline_->cpu_fallback().c_str());
+  }
   device_name_ = pipeline_->device().str();
   monitor_.emplace(p.self_check.warn_after_frames);
-  sampling_text_ = endoddc::pipeline::describe_sampling(pipeline_->model_options());
   graph_text_ = pipeline_->graph_status();
-  stored_diffusion_ = pipeline_->stored_diffusion();
   NODELET_INFO("model %s on %s (%s), network %lldx%lld, diffusion %s, self-check %s", pipeline_->model_name().c_str(),
-               device_name_.c_str(), p.precision.c_str(), static_cast<long long>(pipeline_->network_width()),
-               static_cast<long long>(pipeline_->network_height()), sampling_text_.c_str(),
-               p.self_check.enabled ? "on" : "off");
+               device_name_.c_str(), pipeline_->options().precision.c_str(),
+               static_cast<long long>(pipeline_->network_width()), static_cast<long long>(pipeline_->network_height()),
+               pipeline_->sampling_status().in_use.c_str(), p.self_check.enabled ? "on" : "off");
 }
 
 void DepthCompletionNodelet::onInit() {
@@ -153,7 +139,6 @@ void DepthCompletionNodelet::onInit() {
   initial.timestep_spacing = "";
   initial.start_step = -1;
   reconfigure_->updateConfig(initial);
-  applied_knobs_ = initial;
   reconfigure_->setCallback(boost::bind(&DepthCompletionNodelet::on_reconfigure, this, _1, _2));
 
   last_completed_ = rate_window_start_ = ros::WallTime::now();
@@ -262,7 +247,6 @@ void DepthCompletionNodelet::reject(const std::string& why) {
 
 void DepthCompletionNodelet::work() {
   while (auto frame = slot_.take()) {
-    apply_pending_sampling();
     busy_ = true;
     try {
       const auto result = pipeline_->complete(frame->input);
@@ -329,30 +313,6 @@ void DepthCompletionNodelet::publish(const FrameInput& frame, const endoddc::pip
   }
 }
 
-void DepthCompletionNodelet::apply_pending_sampling() {
-  std::optional<endoddc::pipeline::DiffusionSampling> sampling;
-  {
-    std::lock_guard<std::mutex> lock(state_mutex_);
-    sampling.swap(pending_sampling_);
-  }
-  if (!sampling) return;
-  try {
-    pipeline_->set_sampling(*sampling);
-  } catch (const endoddc::io::ConfigError& e) {  // checked in on_reconfigure; kept as a guard
-    NODELET_WARN("reconfigure: %s; keeping the diffusion schedule", e.what());
-    return;
-  }
-  const auto text = endoddc::pipeline::describe_sampling(pipeline_->model_options());
-  if (endoddc::pipeline::same_schedule(pipeline_->model_options().diffusion, pipeline_->stored_diffusion())) {
-    NODELET_INFO("diffusion schedule: %s (the one the model was trained with)", text.c_str());
-  } else {
-    NODELET_WARN("diffusion schedule: %s; the model was trained with another one and loses accuracy under this "
-                 "(README, The diffusion schedule)", text.c_str());
-  }
-  std::lock_guard<std::mutex> lock(state_mutex_);
-  sampling_text_ = text;
-}
-
 // --- diagnostics and reconfiguration ---------------------------------------------------------------
 
 void DepthCompletionNodelet::produce_diagnostics(diagnostic_updater::DiagnosticStatusWrapper& status) {
@@ -391,7 +351,7 @@ void DepthCompletionNodelet::produce_diagnostics(diagnostic_updater::DiagnosticS
   }
   status.add("device", device_name_);
   status.add("model", pipeline_->model_name());
-  status.add("diffusion", sampling_text_);
+  status.add("diffusion", pipeline_->sampling_status().in_use);
   status.add("cuda_graphs", graph_text_);
   status.add("rate_hz", rate_hz_);
   status.add("latency_ms", last_latency_ms_);
@@ -422,26 +382,31 @@ void DepthCompletionNodelet::on_reconfigure(endoddc::EndoddcConfig& config, uint
   output_.clip_min_m = config.clip_min_m;
   output_.clip_max_m = config.clip_max_m;
 
-  // The schedule: the knobs on top of the configuration's, checked against the stored schedule here
-  // (a copy, so the worker's pipeline is not read), applied by the worker before its next frame.
+  // The schedule: the knobs on top of the configuration's. The pipeline checks it at once and
+  // switches before its next frame; a rejected one puts the knobs back to the schedule accepted last.
   auto sampling = options_.pipeline.sampling;
   if (config.sampling_steps > 0) sampling.steps = config.sampling_steps;
   if (!config.timestep_spacing.empty()) sampling.spacing = config.timestep_spacing;
   if (config.start_step >= 0) sampling.start_step = config.start_step;
+  const auto accepted = pipeline_->sampling_status().sampling;
+  if (sampling.preset == accepted.preset && sampling.steps == accepted.steps && sampling.spacing == accepted.spacing &&
+      sampling.start_step == accepted.start_step) {
+    return;  // another knob changed; a new schedule would only drop a captured graph
+  }
   try {
-    endoddc::pipeline::resolve_sampling(stored_diffusion_, sampling).validate();
+    const auto status = pipeline_->request_sampling(sampling);
+    if (status.is_trained) {
+      NODELET_INFO("diffusion schedule: %s (the one the model was trained with)", status.in_use.c_str());
+    } else {
+      NODELET_WARN("diffusion schedule: %s; the model was trained with %s and loses accuracy under this "
+                   "(README, The diffusion schedule)", status.in_use.c_str(), status.trained.c_str());
+    }
   } catch (const std::exception& e) {
     NODELET_WARN("reconfigure: diffusion schedule rejected (%s); keeping the current one", e.what());
-    config.sampling_steps = applied_knobs_.sampling_steps;
-    config.timestep_spacing = applied_knobs_.timestep_spacing;
-    config.start_step = applied_knobs_.start_step;
-    return;
+    config.sampling_steps = static_cast<int>(accepted.steps);
+    config.timestep_spacing = accepted.spacing;
+    config.start_step = static_cast<int>(accepted.start_step);
   }
-  const bool changed = config.sampling_steps != applied_knobs_.sampling_steps ||
-                       config.timestep_spacing != applied_knobs_.timestep_spacing ||
-                       config.start_step != applied_knobs_.start_step;
-  applied_knobs_ = config;
-  if (changed) pending_sampling_ = sampling;
 }
 
 }  // namespace endoddc_ros

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "common/pipeline_flags.h"
 #include "endoddc/data/random.h"
 #include "endoddc/data/sparse_sampling.h"
 #include "endoddc/data/synthetic_colon.h"
@@ -37,26 +38,23 @@ nlohmann::ordered_json stats_json(const eval::LatencyStats& s) {
 
 }  // namespace
 
+void add_bench_flags(CLI::App& app, BenchmarkConfig& config) {
+  add_pipeline_flags(app, config.pipeline, PipelineFlagGroups{/*correction_spacing=*/false, /*self_check=*/false,
+                                                              /*gpu_speed=*/true});
+  app.add_option("--height", config.height, "frame height");
+  app.add_option("--width", config.width, "frame width");
+  app.add_option("--iters", config.iters, "measured iterations");
+  app.add_option("--warmup", config.warmup, "warm-up iterations");
+  app.add_option("--sparse-points", config.sparse_points, "valid sparse samples per frame");
+}
+
 BenchmarkResult run_latency_benchmark(const BenchmarkConfig& config) {
   if (config.iters < 1 || config.warmup < 0) throw io::ConfigError("bench: iters must be >= 1 and warmup >= 0");
   if (config.height < 1 || config.width < 1 || config.sparse_points < 1) {
     throw io::ConfigError("bench: height, width and sparse_points must be positive");
   }
-  pipeline::PipelineOptions options;
-  options.model = config.model;
-  options.weights = config.weights;
-  options.device = config.device;
-  options.precision = config.precision;
-  options.threads = config.threads;
-  options.network_height = config.network_height;  // 0: the model's own input size
-  options.network_width = config.network_width;
-  options.sampling = config.sampling;
-  options.cuda_graphs = config.cuda_graphs;
-  options.channels_last = config.channels_last;
-  options.stage_timing = config.stage_timing;
-  options.sample_correction.enabled = config.sample_correction;
   torch::manual_seed(0);  // random weights, when no weights file is given, are the same every run
-  pipeline::CompletionPipeline completion(options);
+  pipeline::CompletionPipeline completion(config.pipeline);
 
   BenchmarkResult result;
   result.config = config;
@@ -69,7 +67,7 @@ BenchmarkResult run_latency_benchmark(const BenchmarkConfig& config) {
   std::array<std::vector<double>, pipeline::kPipelineStageCount> stage_ms;
   std::vector<double> total_ms;
   // The first frame of a graphed pipeline captures the graph: never one of the measured frames.
-  const int64_t warmup = config.cuda_graphs ? std::max<int64_t>(config.warmup, 1) : config.warmup;
+  const int64_t warmup = config.pipeline.cuda_graphs ? std::max<int64_t>(config.warmup, 1) : config.warmup;
   for (int64_t i = 0; i < warmup + config.iters; ++i) {
     const auto out = completion.complete(frame);
     if (i < warmup) continue;
@@ -91,11 +89,12 @@ std::string benchmark_to_json(const BenchmarkResult& r) {
   j["width"] = r.config.width;
   j["device"] = r.device_name;
   j["sampling"] = r.sampling;
-  j["precision"] = r.config.precision;
+  const auto& p = r.config.pipeline;
+  j["precision"] = p.precision;
   j["cuda_graphs"] = r.graphs;
-  j["channels_last"] = r.config.channels_last;
-  j["stage_timing"] = r.config.stage_timing;
-  j["sample_correction"] = r.config.sample_correction;
+  j["channels_last"] = p.channels_last;
+  j["stage_timing"] = p.stage_timing;
+  j["sample_correction"] = p.sample_correction.enabled;
   j["iters"] = r.config.iters;
   j["warmup"] = r.config.warmup;
   j["threads"] = torch::get_num_threads();
@@ -114,16 +113,17 @@ std::string benchmark_to_json(const BenchmarkResult& r) {
 }
 
 std::string benchmark_to_text(const BenchmarkResult& r) {
+  const auto& p = r.config.pipeline;
   std::ostringstream out;
   out << "endoddc_bench: " << r.model_name << ", frame " << r.config.height << "x" << r.config.width << ", "
-      << r.device_name << ", " << r.config.precision << ", " << torch::get_num_threads() << " threads, "
+      << r.device_name << ", " << p.precision << ", " << torch::get_num_threads() << " threads, "
       << r.config.iters << " iterations after " << r.config.warmup << " warm-up\n";
   out << "  diffusion: " << r.sampling << "\n";
   std::string stages;
-  for (const auto& stage : r.config.channels_last) stages += (stages.empty() ? "" : ", ") + stage;
+  for (const auto& stage : p.channels_last) stages += (stages.empty() ? "" : ", ") + stage;
   out << "  CUDA graphs: " << r.graphs << "; channels-last stages: " << (stages.empty() ? "none" : stages)
-      << (r.config.stage_timing ? "" : "; stages not timed")
-      << (r.config.sample_correction ? "" : "; no sample correction") << "\n";
+      << (p.stage_timing ? "" : "; stages not timed")
+      << (p.sample_correction.enabled ? "" : "; no sample correction") << "\n";
   out << std::fixed << std::setprecision(2);
   out << "  stage         median ms      p90 ms\n";
   for (std::size_t s = 0; s < pipeline::kPipelineStageCount; ++s) {

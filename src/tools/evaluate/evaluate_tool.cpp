@@ -6,7 +6,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "common/sampling_flags.h"
+#include "common/pipeline_flags.h"
 #include "common/tool_main.h"
 #include "endoddc/data/data_error.h"
 #include "endoddc/io/config_error.h"
@@ -40,13 +40,15 @@ void report_skipped(const eval::EvalSummary& s, const std::string& program, cons
 
 }  // namespace
 
+pipeline::PipelineOptions EvaluateConfig::default_pipeline() {
+  pipeline::PipelineOptions p;
+  p.threads = 2;
+  return p;
+}
+
 void add_evaluation_flags(CLI::App& app, EvaluateConfig& c) {
   app.add_option("--out", c.out_dir, "output folder: summary.json, frames.csv, panels/, plots")->required();
-  auto* weights = app.add_option("--weights", c.weights, "safetensors weights (with their model options)");
-  auto* model = app.add_option("--model", c.model,
-                               "model preset (paper, small, tiny) or YAML, randomly initialised; with neither "
-                               "--weights nor --model the shipped model runs");
-  weights->excludes(model);
+  add_pipeline_flags(app, c.pipeline, PipelineFlagGroups{/*correction_spacing=*/true, /*self_check=*/true});
   app.add_option("--points", c.points, "sparse points per frame drawn from the GT; 0 = the source's own sparse input");
   app.add_option("--sweep", c.sweep, "also evaluate at these point counts, e.g. 50,500,5000,50000")->delimiter(',');
   app.add_option("--pattern", c.pattern,
@@ -62,26 +64,10 @@ void add_evaluation_flags(CLI::App& app, EvaluateConfig& c) {
   app.add_option("--noise-sigma", c.noise_sigma_mm, "depth noise: sigma in mm (plus --noise-relative * depth)");
   app.add_option("--noise-relative", c.noise_relative, "depth noise: sigma as a share of the depth");
   app.add_option("--outliers", c.outlier_fraction, "share of the samples replaced by outliers in (0, 2 * depth]");
-  app.add_flag("--no-sample-correction{false}", c.sample_correction,
-               "turn off the pipeline's correction of the depth with the samples at the input resolution");
-  app.add_option("--correction-spacing", c.correction_spacing,
-                 "sample correction: finest scale in mean sample spacings (pipeline option "
-                 "sample_correction.spacing_factor)");
   app.add_option("--frames", c.frames, "evaluate at most N frames (0 = all)");
-  app.add_option("--device", c.device, "cpu | cuda | cuda:N");
-  app.add_option("--precision", c.precision, "fp32 | bf16 | fp16");
-  app.add_option("--threads", c.threads, "intra-op threads (0 = libtorch's default)");
   app.add_option("--seed", c.seed, "seed of the sparse sampling");
   app.add_option("--panels", c.panels, "PNG panels of the first N evaluated frames");
   app.add_option("--baselines", c.baselines, "comma-separated: nearest, ip_basic, or none")->delimiter(',');
-  app.add_option("--network-height", c.network_height, "network input height (0 = the model's)");
-  app.add_option("--network-width", c.network_width, "network input width (0 = the model's)");
-  app.add_flag("--self-check", c.self_check,
-               "the pipeline's online self-check: hold out a tenth of the sparse points and compare the model with "
-               "nearest fill there; the report says how well that tracks the true error");
-  app.add_option("--fallback", c.fallback, "none | nearest: publish nearest fill when the self-check finds the model worse")
-      ->check(CLI::IsMember({"none", "nearest"}));
-  add_sampling_flags(app, c.sampling);
   app.add_flag("--quiet", c.quiet, "no progress output");
 }
 
@@ -121,9 +107,10 @@ void validate(const EvaluateConfig& c) {
   auto fail = [](const std::string& what) { throw io::ConfigError(what); };
   if (c.points < 0) fail("--points must be >= 0 (0 = the dataset's own sparse input)");
   if (c.frames < 0) fail("--frames must be >= 0 (0 = all)");
-  if (c.threads < 0) fail("--threads must be >= 0");
+  const auto& p = c.pipeline;
+  if (p.threads < 0) fail("--threads must be >= 0");
   if (c.panels < 0) fail("--panels must be >= 0");
-  if (c.fallback != "none" && !c.self_check) fail("--fallback needs --self-check");
+  if (p.self_check.fallback != pipeline::Fallback::kNone && !p.self_check.enabled) fail("--fallback needs --self-check");
   if (c.pattern != "uniform" && c.points == 0) fail("--pattern " + c.pattern + " needs --points > 0");
   if (c.noise_sigma_mm < 0.0 || c.noise_relative < 0.0 || !(c.outlier_fraction >= 0.0 && c.outlier_fraction <= 1.0)) {
     fail("--noise-sigma and --noise-relative must be >= 0, --outliers in [0, 1]");
@@ -139,7 +126,7 @@ void validate(const EvaluateConfig& c) {
   } catch (const data::DataError& e) {
     fail("--pattern " + c.pattern + ": " + e.problem());
   }
-  if (c.network_height < 0 || c.network_width < 0 || (c.network_height == 0) != (c.network_width == 0)) {
+  if (p.network_height < 0 || p.network_width < 0 || (p.network_height == 0) != (p.network_width == 0)) {
     fail("--network-height and --network-width must be given together, and positive");
   }
   std::set<int64_t> seen;
@@ -152,23 +139,6 @@ void validate(const EvaluateConfig& c) {
   } catch (const eval::EvalError& e) {
     fail(std::string("--baselines: ") + e.what());
   }
-}
-
-pipeline::PipelineOptions to_pipeline_options(const EvaluateConfig& c) {
-  pipeline::PipelineOptions p;
-  p.weights = c.weights;
-  p.model = c.model;
-  p.device = c.device;
-  p.precision = c.precision;
-  p.threads = c.threads;
-  p.network_height = c.network_height;
-  p.network_width = c.network_width;
-  p.sample_correction.enabled = c.sample_correction;
-  p.sample_correction.spacing_factor = c.correction_spacing;
-  p.self_check.enabled = c.self_check;
-  p.self_check.fallback = pipeline::parse_fallback(c.fallback);
-  p.sampling = c.sampling;
-  return p;
 }
 
 eval::EvaluatorOptions to_evaluator_options(const EvaluateConfig& c) {
@@ -246,10 +216,10 @@ eval::SweepResult run_evaluation(const EvaluateConfig& config, const eval::Frame
   validate(config);
   auto source = factory();  // a bad folder, format or bag fails here, before the model loads
 
-  if (!config.model.empty()) {
-    err << program << ": warning: --model: evaluating a randomly initialised '" << config.model << "' model\n";
+  if (!config.pipeline.model.empty()) {
+    err << program << ": warning: --model: evaluating a randomly initialised '" << config.pipeline.model << "' model\n";
   }
-  pipeline::CompletionPipeline pipeline(to_pipeline_options(config));
+  pipeline::CompletionPipeline pipeline(config.pipeline);
 
   auto options = to_evaluator_options(config);
   std::string phase;  // which run of a sweep the progress line belongs to

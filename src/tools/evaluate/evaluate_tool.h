@@ -22,8 +22,10 @@ struct EvaluateConfig {
   std::string data_dir;        ///< --data
   std::string format;          ///< --format: c3vd | h5 | stereomis
   std::string out_dir;         ///< --out
-  std::string weights;         ///< --weights: safetensors file (excludes --model)
-  std::string model;           ///< --model: preset or YAML; empty = the pipeline's default
+  /// The pipeline as the flags of add_pipeline_flags set it (--weights, --model, --device,
+  /// --precision, --threads, --network-height/width, --no-sample-correction, --correction-spacing,
+  /// --self-check, --fallback, the sampling flags); default_pipeline() where none is given.
+  pipeline::PipelineOptions pipeline = default_pipeline();
   int64_t points = 500;        ///< --points: per frame from the GT; 0 = the dataset's own sparse input
   std::vector<int64_t> sweep;  ///< --sweep 50,500,5000,50000; empty = no sweep
   /// --pattern and its shape flags (--grid-fov, --grid-jitter, --spot-radius, --spot-fov,
@@ -33,26 +35,21 @@ struct EvaluateConfig {
   double noise_sigma_mm = 0.0;     ///< --noise-sigma: Gaussian depth noise sigma_mm + relative * depth
   double noise_relative = 0.0;     ///< --noise-relative
   double outlier_fraction = 0.0;   ///< --outliers: share of samples replaced by outliers
-  bool sample_correction = true;   ///< --no-sample-correction turns the pipeline's step off
-  double correction_spacing = pipeline::SampleCorrectionOptions{}.spacing_factor;  ///< --correction-spacing
   int64_t frames = 0;          ///< --frames: at most this many; 0 = all
-  std::string device = "cpu";  ///< --device
-  std::string precision = "fp32";  ///< --precision
-  int64_t threads = 2;         ///< --threads: intra-op threads (0 = libtorch's default)
   uint64_t seed = 43;          ///< --seed of the sparse sampling
   int64_t panels = 4;          ///< --panels: PNG panels of the first N frames
   std::vector<std::string> baselines{"nearest", "ip_basic"};  ///< --baselines (or "none")
-  int64_t network_height = 0;  ///< --network-height: 0 = the model's input size
-  int64_t network_width = 0;   ///< --network-width
   bool quiet = false;          ///< --quiet: no progress on stderr
-  bool self_check = false;     ///< --self-check: the pipeline holds samples out and judges itself
-  std::string fallback = "none";  ///< --fallback: none | nearest (needs --self-check)
-  pipeline::DiffusionSampling sampling;  ///< --sampling, --sampling-steps, --timestep-spacing, --start-step
+
+  /// The evaluators' pipeline defaults: PipelineOptions' own, with two intra-op threads
+  /// (libtorch's default pool slows small networks on shared cores, DESIGN.md §1).
+  static pipeline::PipelineOptions default_pipeline();
 };
 
-/// The flags every evaluation tool shares (all but where the frames come from): --out, --weights,
-/// --model, --points, --sweep, --pattern with its shape and noise flags, --no-sample-correction, --frames, --device, --precision, --threads, --seed, --panels,
-/// --baselines, --network-height/width, --self-check, --fallback, the sampling flags, --quiet.
+/// The flags every evaluation tool shares (all but where the frames come from): --out, the
+/// pipeline's (common/pipeline_flags.h, with --correction-spacing, --self-check and --fallback),
+/// --points, --sweep, --pattern with its shape and noise flags, --frames, --seed, --panels,
+/// --baselines, --quiet.
 void add_evaluation_flags(CLI::App& app, EvaluateConfig& config);
 /// app.parse with the tools' conventions: --help on `out` (exit 0), a bad command line as one line
 /// "<program>: error: ..." on `err`. Returns false when parsing decided the exit status.
@@ -68,7 +65,6 @@ std::optional<EvaluateConfig> parse_evaluate_args(int argc, const char* const* a
 /// Throws io::ConfigError naming the flag for a value that cannot work (negative counts, a sweep
 /// count <= 0 or repeated, only one of the network sizes, ...).
 void validate(const EvaluateConfig& config);
-pipeline::PipelineOptions to_pipeline_options(const EvaluateConfig& config);
 eval::EvaluatorOptions to_evaluator_options(const EvaluateConfig& config);
 
 /// The human summary: model vs baselines (RMSE, MAE, REL, δ1, latency median / p90), frames, the

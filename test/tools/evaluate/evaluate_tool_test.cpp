@@ -87,7 +87,8 @@ TEST(EvaluateTool, ParsesEveryFlag) {
                                 "--panels", "2", "--baselines", "nearest", "--network-height", "128",
                                 "--network-width", "160", "--precision", "bf16", "--pattern", "spots",
                                 "--spot-radius", "1.5", "--spot-fov", "0.9", "--noise-sigma", "0.2",
-                                "--outliers", "0.01", "--no-sample-correction"};
+                                "--outliers", "0.01", "--no-sample-correction", "--correction-spacing", "2.5",
+                                "--self-check", "--fallback", "nearest", "--sampling-steps", "4"};
   std::vector<const char*> argv;
   for (const auto& a : args) argv.push_back(a.c_str());
   std::ostringstream out, err;
@@ -102,13 +103,18 @@ TEST(EvaluateTool, ParsesEveryFlag) {
   EXPECT_EQ(config->frames, 7);
   EXPECT_EQ(config->seed, 9u);
   EXPECT_EQ(config->baselines, (std::vector<std::string>{"nearest"}));
-  const auto p = to_pipeline_options(*config);
+  const auto& p = config->pipeline;
   EXPECT_EQ(p.weights, "w.safetensors");
+  EXPECT_EQ(p.device, "cpu");
   EXPECT_EQ(p.threads, 3);
   EXPECT_EQ(p.network_height, 128);
   EXPECT_EQ(p.network_width, 160);
   EXPECT_EQ(p.precision, "bf16");
   EXPECT_FALSE(p.sample_correction.enabled);
+  EXPECT_DOUBLE_EQ(p.sample_correction.spacing_factor, 2.5);
+  EXPECT_TRUE(p.self_check.enabled);
+  EXPECT_EQ(p.self_check.fallback, pipeline::Fallback::kNearest);
+  EXPECT_EQ(p.sampling.steps, 4);
   const auto e = to_evaluator_options(*config);
   EXPECT_EQ(e.sensor.pattern, data::SparsePattern::kSpots);
   EXPECT_DOUBLE_EQ(e.sensor.spots.radius_px, 1.5);
@@ -117,7 +123,10 @@ TEST(EvaluateTool, ParsesEveryFlag) {
   EXPECT_DOUBLE_EQ(e.sensor.noise->sigma_mm, 0.2);
   EXPECT_DOUBLE_EQ(e.sensor.noise->relative, 0.0);
   EXPECT_DOUBLE_EQ(e.sensor.noise->outlier_fraction, 0.01);
-  EXPECT_TRUE(to_pipeline_options(EvaluateConfig{}).sample_correction.enabled);
+  // The defaults: PipelineOptions' own but two threads.
+  auto expected = pipeline::PipelineOptions{};
+  expected.threads = 2;
+  EXPECT_EQ(pipeline::pipeline_options_to_json(EvaluateConfig{}.pipeline), pipeline::pipeline_options_to_json(expected));
   EXPECT_FALSE(to_evaluator_options(EvaluateConfig{}).sensor.noise.has_value());
   EXPECT_EQ(e.points, 50);
   EXPECT_EQ(e.seed, 9u);
@@ -133,7 +142,7 @@ TEST(EvaluateTool, ValidatesFlagCombinations) {
   c.out_dir = "/o";
   EXPECT_NO_THROW(validate(c));
   auto bad = c;
-  bad.network_height = 64;  // without a width
+  bad.pipeline.network_height = 64;  // without a width
   EXPECT_THROW(validate(bad), io::ConfigError);
   bad = c;
   bad.sweep = {50, 0};
@@ -158,6 +167,14 @@ TEST(EvaluateTool, ValidatesFlagCombinations) {
   bad = c;
   bad.outlier_fraction = 2.0;
   EXPECT_THROW(validate(bad), io::ConfigError);
+  bad = c;
+  bad.pipeline.self_check.fallback = pipeline::Fallback::kNearest;  // without --self-check
+  try {
+    validate(bad);
+    ADD_FAILURE() << "--fallback without --self-check was accepted";
+  } catch (const io::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("--fallback needs --self-check"), std::string::npos) << e.what();
+  }
 }
 
 TEST(EvaluateTool, HelpAndBadCommandLines) {
@@ -171,6 +188,10 @@ TEST(EvaluateTool, HelpAndBadCommandLines) {
   const auto both = run_tool_with({"--data", "/d", "--format", "c3vd", "--out", "/o", "--weights", "w", "--model", "tiny"});
   EXPECT_NE(both.code, 0);
   EXPECT_EQ(error_lines(both.err).size(), 1u) << both.err;
+  const auto precision = run_tool_with({"--data", "/d", "--format", "c3vd", "--out", "/o", "--precision", "fp64"});
+  EXPECT_NE(precision.code, 0);
+  EXPECT_NE(precision.err.find("--precision"), std::string::npos) << precision.err;
+  EXPECT_EQ(error_lines(precision.err).size(), 1u) << precision.err;
 }
 
 TEST(EvaluateTool, EvaluatesAC3vdFolderAndPrintsTheSummary) {

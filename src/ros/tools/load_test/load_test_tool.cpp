@@ -1,4 +1,4 @@
-#include "endoddc_ros/load_test.h"
+#include "load_test/load_test_tool.h"
 
 #include <algorithm>
 #include <cstdio>

@@ -1,4 +1,4 @@
-#include "endoddc_ros/evaluate_bag_tool.h"
+#include "evaluate_bag/evaluate_bag_tool.h"
 
 #include <memory>
 

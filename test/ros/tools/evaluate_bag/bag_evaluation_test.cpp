@@ -20,8 +20,8 @@
 #include "endoddc/data/synthetic_colon_dataset.h"
 #include "endoddc/eval/evaluator.h"
 #include "endoddc_ros/bag_frame_source.h"
-#include "endoddc_ros/evaluate_bag_tool.h"
 #include "endoddc_ros/synthetic_bag.h"
+#include "evaluate_bag/evaluate_bag_tool.h"
 
 namespace endoddc_ros {
 namespace {

@@ -75,7 +75,6 @@ class DepthCompletionNodelet : public nodelet::Nodelet {
   void publish(const FrameInput& frame, const endoddc::pipeline::CompletionResult& result);
   void produce_diagnostics(diagnostic_updater::DiagnosticStatusWrapper& status);
   void on_reconfigure(endoddc::EndoddcConfig& config, uint32_t level);
-  void apply_pending_sampling();
 
   NodeletOptions options_;
   std::unique_ptr<endoddc::pipeline::CompletionPipeline> pipeline_;
@@ -111,13 +110,7 @@ class DepthCompletionNodelet : public nodelet::Nodelet {
   std::atomic<bool> busy_{false};  ///< the worker is completing a frame
   mutable std::mutex state_mutex_;
   OutputOptions output_;  ///< the runtime-safe part, changed by dynamic_reconfigure
-  /// A diffusion schedule from dynamic_reconfigure, checked there and applied by the worker between
-  /// frames (the pipeline is not touched while it completes one).
-  std::optional<endoddc::pipeline::DiffusionSampling> pending_sampling_;
-  std::string sampling_text_;  ///< describe_sampling of the schedule in use
   std::string graph_text_;     ///< CompletionPipeline::graph_status after the last frame
-  endoddc::diffusion::DiffusionOptions stored_diffusion_;  ///< the model's own, before any override
-  endoddc::EndoddcConfig applied_knobs_;  ///< the accepted schedule knobs
   FrameCounters counters_;
   std::optional<ros::Time> last_stamp_;
   std::optional<endoddc::pipeline::SelfCheckMonitor> monitor_;

@@ -1,9 +1,9 @@
 // endoddc_load_test: overloads a running depth-completion node and reports latency, drops and
-// memory (load_test.h; run by scripts/overload_nodelet.sh).
+// memory (load_test_tool.h; run by scripts/overload_nodelet.sh).
 #include <CLI/CLI.hpp>
 #include <ros/ros.h>
 
-#include "endoddc_ros/load_test.h"
+#include "load_test/load_test_tool.h"
 
 int main(int argc, char** argv) {
   ros::init(argc, argv, "endoddc_load_test", ros::init_options::AnonymousName);
