@@ -29,13 +29,23 @@ TEST(Prefill, EachImageGetsItsOwnClassicalFill) {
   ASSERT_EQ(nearest.sizes(), sparse.sizes());
   for (int64_t b = 0; b < 2; ++b) {
     EXPECT_TRUE(torch::equal(nearest[b], data::nearest_fill(sparse[b])));
-    EXPECT_TRUE(torch::equal(ip_basic[b], data::ip_basic_fill(sparse[b])));
+    EXPECT_TRUE(torch::equal(ip_basic[b], data::ip_basic_fill(sparse[b], data::ip_basic_options_for(sparse[b]))));
   }
   // One sample fills its whole image; the fill is dense and keeps the samples.
   EXPECT_TRUE(torch::all(nearest[1] == 42.0).item<bool>());
   EXPECT_TRUE(torch::all(nearest > 0).item<bool>());
   const auto measured = sparse > 0;
   EXPECT_TRUE(torch::equal(nearest.masked_select(measured), sparse.masked_select(measured)));
+}
+
+TEST(Prefill, SamplesDeeperThanIpBasicsDefaultRangeAreFilled) {
+  // An outlier at twice a 90 mm depth is beyond IP-Basic's default inversion depth (110 mm).
+  auto sparse = torch::zeros({1, 1, 16, 16});
+  sparse[0][0][3][3] = 90.0;
+  sparse[0][0][12][12] = 180.0;
+  const auto filled = prefill_depth(sparse, PrefillSource::kIpBasic);
+  EXPECT_TRUE(torch::all(filled > 0).item<bool>());
+  EXPECT_LE(filled.max().item<double>(), 180.0 + 1e-3);
 }
 
 TEST(Prefill, AnImageWithoutSamplesStaysEmpty) {

@@ -34,4 +34,9 @@ struct IpBasicOptions {
 };
 torch::Tensor ip_basic_fill(const torch::Tensor& sparse_depth_mm, const IpBasicOptions& options = {});
 
+/// The default options with the inversion depth raised above the deepest of these samples
+/// (max(110 mm, 1.1 x the deepest + 1 mm)): StereoMIS depth reaches 250 mm, and outliers twice the
+/// depth, beyond the C3VD-sized default.
+IpBasicOptions ip_basic_options_for(const torch::Tensor& sparse_depth_mm);
+
 }  // namespace endoddc::data

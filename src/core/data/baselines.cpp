@@ -14,6 +14,8 @@ namespace {
 
 // IP-Basic's emptiness threshold in the inverted map (0.1 m there; 0.1 mm here).
 constexpr float kEmpty = 0.1f;
+// ip_basic_options_for keeps the inversion depth this far above the deepest sample.
+constexpr double kIpBasicDepthMargin = 1.1;
 // The large-fill dilation is repeated at most this often (each pass grows regions by 15 px).
 constexpr int kMaxLargeFillPasses = 1000;
 
@@ -67,6 +69,13 @@ torch::Tensor nearest_fill(const torch::Tensor& sparse_depth_mm) {
   for (int y = 0; y < s.rows; ++y)
     for (int x = 0; x < s.cols; ++x) o.at<float>(y, x) = value[static_cast<size_t>(labels.at<int>(y, x))];
   return out.to(sparse_depth_mm.device());
+}
+
+IpBasicOptions ip_basic_options_for(const torch::Tensor& sparse_depth_mm) {
+  IpBasicOptions options;
+  const double deepest = sparse_depth_mm.numel() > 0 ? sparse_depth_mm.max().item<double>() : 0.0;
+  options.max_depth_mm = std::max(options.max_depth_mm, kIpBasicDepthMargin * deepest + 1.0);
+  return options;
 }
 
 torch::Tensor ip_basic_fill(const torch::Tensor& sparse_depth_mm, const IpBasicOptions& opt) {

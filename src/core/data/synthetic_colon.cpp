@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "endoddc/data/data_error.h"
 #include "endoddc/data/random.h"
@@ -191,6 +192,46 @@ double auto_exposure_gain(const std::vector<double>& linear, const AutoExposureO
   return std::clamp(ae.target / statistic, ae.min_gain, ae.max_gain);
 }
 
+// Exposure: the optics' blur, then the gain of the auto exposure (1 without it), both on the
+// linear radiance of the whole frame before any value is encoded.
+double expose(std::vector<double>& linear, const ColonRenderOptions& ro) {
+  if (ro.blur_sigma_px > 0.0) gaussian_blur(linear, ro.height, ro.width, ro.blur_sigma_px);
+  return ro.auto_exposure.mode == AutoExposureMode::kNone ? 1.0 : auto_exposure_gain(linear, ro.auto_exposure);
+}
+
+// Encoding: gamma and 8-bit quantisation of linear * gain into rgb, with the sensor's noise drawn
+// per value from noise_seed.
+void encode(const std::vector<double>& linear, double gain, const ColonRenderOptions& ro, uint64_t noise_seed,
+            std::vector<uint8_t>& rgb) {
+  const double inv_gamma = 1.0 / ro.gamma;
+  // Without noise, 8-bit codes come from thresholds in linear space: code k is the number of
+  // thresholds ((k - 0.5) / 255)^gamma at or below the value, i.e. round(255 * v^(1/gamma)).
+  // A table of the code at the start of each of kCodeBins bins of [0, 1] leaves at most a few
+  // threshold comparisons per value (the first bins span several dark codes).
+  std::array<double, 256> code_threshold;
+  for (int k = 1; k <= 255; ++k) code_threshold[k - 1] = std::pow((k - 0.5) / 255.0, ro.gamma);
+  code_threshold[255] = std::numeric_limits<double>::infinity();
+  std::vector<uint8_t> code_at_bin(kCodeBins + 1);
+  for (int i = 0, k = 0; i <= kCodeBins; ++i) {
+    while (k < 255 && code_threshold[k] <= static_cast<double>(i) / kCodeBins) ++k;
+    code_at_bin[i] = static_cast<uint8_t>(k);
+  }
+  for (size_t i = 0; i < linear.size(); ++i) {
+    const double v = linear[i] * gain;
+    int code;
+    if (ro.sensor_noise > 0.0) {
+      Rng noise(mix_seed(noise_seed, i));
+      const double g = std::pow(std::clamp(v, 0.0, 1.0), inv_gamma) + ro.sensor_noise * noise.normal();
+      code = static_cast<int>(std::clamp(g, 0.0, 1.0) * 255.0 + 0.5);
+    } else {
+      const double c = std::clamp(v, 0.0, 1.0);
+      code = code_at_bin[static_cast<size_t>(c * kCodeBins)];
+      while (c >= code_threshold[code]) ++code;
+    }
+    rgb[i] = static_cast<uint8_t>(code);
+  }
+}
+
 }  // namespace
 
 const char* texture_name(TissueTexture texture) {
@@ -351,6 +392,22 @@ struct SyntheticColon::Impl {
   std::vector<float> vertex_pos;     // rings * cols * 3, world mm
   std::vector<float> vertex_normal;  // rings * cols * 3, inward unit normal
   std::vector<double> column_theta;  // cols
+
+  // The visible surface of one view: the mesh in camera coordinates, the triangles that cover a
+  // pixel and, per pixel, the nearest one (-1: none) and its interpolated 1/z.
+  struct ViewRaster {
+    std::vector<CamVertex> verts;
+    std::vector<std::array<int32_t, 3>> tris;
+    std::vector<double> inv_z;
+    std::vector<int32_t> tri_of_pixel;
+  };
+  // Geometry: the stretch of the tube in front of the camera, clipped at the near plane and
+  // rasterised with a depth test. nullopt when no stretch of the tube is in view.
+  std::optional<ViewRaster> rasterise(const CameraPose& pose, const ColonRenderOptions& ro, const Intrinsics& K) const;
+  // Shading: the linear radiance on the sensor (H x W x 3, after vignetting) and the depth of every
+  // covered pixel up to max_depth_mm (written into depth_mm).
+  std::vector<double> shade(const ViewRaster& view, const ColonRenderOptions& ro, const Intrinsics& K,
+                            std::vector<float>& depth_mm) const;
 
   double mean_radius(double s) const {
     return o.radius_mm * (1.0 + o.radius_variation * radius_curve(s));
@@ -706,31 +763,25 @@ double SyntheticColon::max_camera_s(const ColonRenderOptions& render) const {
   return impl_->o.length_mm - render.view_range_mm;
 }
 
-RenderedFrame SyntheticColon::render(const CameraPose& pose, const ColonRenderOptions& ro,
-                                     uint64_t noise_seed) const {
-  ro.validate();
-  const auto& m = *impl_;
-  const Intrinsics K = ro.resolved_intrinsics();
+std::optional<SyntheticColon::Impl::ViewRaster> SyntheticColon::Impl::rasterise(const CameraPose& pose,
+                                                                                const ColonRenderOptions& ro,
+                                                                                const Intrinsics& K) const {
+  const auto& m = *this;
   const int64_t H = ro.height, W = ro.width;
   const double near = ro.near_mm;
-
-  RenderedFrame out;
-  out.height = H;
-  out.width = W;
-  out.K = K;
-  out.pose = pose;
-  out.rgb.assign(static_cast<size_t>(H * W * 3), 0);
-  out.depth_mm.assign(static_cast<size_t>(H * W), 0.0f);
-
   // Camera point = R^T (world - position).
   const auto& R = pose.rotation;
   const Vec3 cam(pose.position_mm);
   const double s_cam = m.nearest_s(cam);
   const int i0 = std::max(0, static_cast<int>(std::floor((s_cam - 2.0 * m.o.radius_mm) / m.ds)));
   const int i1 = std::min(m.rings - 1, static_cast<int>(std::ceil((s_cam + ro.view_range_mm) / m.ds)));
-  if (i1 <= i0) return out;
+  if (i1 <= i0) return std::nullopt;
+  ViewRaster view;
+  auto& verts = view.verts;
+  auto& inv_z = view.inv_z;
+  auto& tri_of_pixel = view.tri_of_pixel;
+  auto& tris = view.tris;
 
-  std::vector<CamVertex> verts;
   verts.reserve(static_cast<size_t>(i1 - i0 + 1) * m.cols + 1024);
   for (int i = i0; i <= i1; ++i) {
     for (int j = 0; j < m.cols; ++j) {
@@ -757,15 +808,14 @@ RenderedFrame SyntheticColon::render(const CameraPose& pose, const ColonRenderOp
     }
   }
 
-  std::vector<double> inv_z(static_cast<size_t>(H * W), 0.0);
-  std::vector<int32_t> tri_of_pixel(static_cast<size_t>(H * W), -1);
-  std::vector<std::array<int32_t, 3>> tris;
+  inv_z.assign(static_cast<size_t>(H * W), 0.0);
+  tri_of_pixel.assign(static_cast<size_t>(H * W), -1);
   tris.reserve(static_cast<size_t>(i1 - i0) * m.o.mesh_segments);
   // Inclusive edge test with a small tolerance: a pixel centre on an edge shared by two
   // triangles is never missed by both.
   constexpr double kEdgeTolerance = 1e-7;
 
-  auto rasterise = [&](int32_t ia, int32_t ib, int32_t ic) {
+  auto fill_triangle = [&](int32_t ia, int32_t ib, int32_t ic) {
     const CamVertex* a = &verts[ia];
     const CamVertex* b = &verts[ib];
     const CamVertex* c = &verts[ic];
@@ -831,7 +881,7 @@ RenderedFrame SyntheticColon::render(const CameraPose& pose, const ColonRenderOp
     const int inside = (a.z >= near) + (b.z >= near) + (c.z >= near);
     if (inside == 0) return;
     if (inside == 3) {
-      rasterise(ia, ib, ic);
+      fill_triangle(ia, ib, ic);
       return;
     }
     // Clip against z = near (Sutherland-Hodgman on one plane), then fan-triangulate.
@@ -845,7 +895,7 @@ RenderedFrame SyntheticColon::render(const CameraPose& pose, const ColonRenderOp
       if (pin) poly[count++] = in_ids[k];
       if (pin != qin) poly[count++] = add_projected(lerp(p, q, (near - p.z) / (q.z - p.z)));
     }
-    for (int k = 1; k + 1 < count; ++k) rasterise(poly[0], poly[k], poly[k + 1]);
+    for (int k = 1; k + 1 < count; ++k) fill_triangle(poly[0], poly[k], poly[k + 1]);
   };
 
   const int cols = m.cols;
@@ -857,22 +907,16 @@ RenderedFrame SyntheticColon::render(const CameraPose& pose, const ColonRenderOp
     }
   }
 
-  // Shading: exact ray-plane intersection with the visible triangle of each pixel.
-  const double inv_gamma = 1.0 / ro.gamma;
+  return view;
+}
+
+std::vector<double> SyntheticColon::Impl::shade(const ViewRaster& view, const ColonRenderOptions& ro, const Intrinsics& K,
+                                                std::vector<float>& depth_mm) const {
+  const auto& m = *this;
+  const int64_t H = ro.height, W = ro.width;
+  // Exact ray-plane intersection with the visible triangle of each pixel.
   const double spec_floor = ro.specular > 0.0 ? std::pow(kSpecularCutoff / ro.specular, 1.0 / ro.shininess) : 2.0;
   const double dref2 = ro.reference_distance_mm * ro.reference_distance_mm;
-  // Without noise, 8-bit codes come from thresholds in linear space: code k is the number of
-  // thresholds ((k - 0.5) / 255)^gamma at or below the value, i.e. round(255 * v^(1/gamma)).
-  // A table of the code at the start of each of kCodeBins bins of [0, 1] leaves at most a few
-  // threshold comparisons per value (the first bins span several dark codes).
-  std::array<double, 256> code_threshold;
-  for (int k = 1; k <= 255; ++k) code_threshold[k - 1] = std::pow((k - 0.5) / 255.0, ro.gamma);
-  code_threshold[255] = std::numeric_limits<double>::infinity();
-  std::vector<uint8_t> code_at_bin(kCodeBins + 1);
-  for (int i = 0, k = 0; i <= kCodeBins; ++i) {
-    while (k < 255 && code_threshold[k] <= static_cast<double>(i) / kCodeBins) ++k;
-    code_at_bin[i] = static_cast<uint8_t>(k);
-  }
   // Light guides in the camera frame, with their power (exposure * strength).
   struct Light {
     Vec3 position, axis;
@@ -899,21 +943,21 @@ RenderedFrame SyntheticColon::render(const CameraPose& pose, const ColonRenderOp
   for (int64_t y = 0; y < H; ++y) {
     for (int64_t x = 0; x < W; ++x) {
       const size_t pix = static_cast<size_t>(y * W + x);
-      const int32_t id = tri_of_pixel[pix];
+      const int32_t id = view.tri_of_pixel[pix];
       const double xn = (x - K.cx) / K.fx, yn = (y - K.cy) / K.fy;
       double lin[3] = {background[0], background[1], background[2]};
       if (id >= 0) {
-        const auto& tri = tris[id];
-        const CamVertex& a = verts[tri[0]];
-        const CamVertex& b = verts[tri[1]];
-        const CamVertex& c = verts[tri[2]];
+        const auto& tri = view.tris[id];
+        const CamVertex& a = view.verts[tri[0]];
+        const CamVertex& b = view.verts[tri[1]];
+        const CamVertex& c = view.verts[tri[2]];
         const Vec3 pa(a.x, a.y, a.z), e1 = Vec3(b.x, b.y, b.z) - pa, e2 = Vec3(c.x, c.y, c.z) - pa;
         const Vec3 fn = cross(e1, e2);
         const double fn2 = norm2(fn);
         const Vec3 d(xn, yn, 1.0);
         const double denom = dot(fn, d);
         // A ray in the triangle's plane (grazing) falls back to the rasteriser's depth.
-        const double z = std::abs(denom) > 1e-12 * std::sqrt(fn2) ? dot(fn, pa) / denom : 1.0 / inv_z[pix];
+        const double z = std::abs(denom) > 1e-12 * std::sqrt(fn2) ? dot(fn, pa) / denom : 1.0 / view.inv_z[pix];
         const Vec3 p = d * z;
         double lb = dot(cross(p - pa, e2), fn) / fn2;
         double lc = dot(cross(e1, p - pa), fn) / fn2;
@@ -972,7 +1016,7 @@ RenderedFrame SyntheticColon::render(const CameraPose& pose, const ColonRenderOp
           }
           for (int ch = 0; ch < 3; ++ch) lin[ch] = al[ch] * diffuse + specular + ro.ambient * al[ch];
         }
-        if (z <= ro.max_depth_mm) out.depth_mm[pix] = static_cast<float>(z);
+        if (z <= ro.max_depth_mm) depth_mm[pix] = static_cast<float>(z);
       }
       double vig = 1.0;
       if (ro.vignetting_exponent > 0.0) {
@@ -986,23 +1030,26 @@ RenderedFrame SyntheticColon::render(const CameraPose& pose, const ColonRenderOp
       for (int ch = 0; ch < 3; ++ch) linear[pix * 3 + ch] = lin[ch] * vig;
     }
   }
-  if (ro.blur_sigma_px > 0.0) gaussian_blur(linear, H, W, ro.blur_sigma_px);
-  const double gain =
-      ro.auto_exposure.mode == AutoExposureMode::kNone ? 1.0 : auto_exposure_gain(linear, ro.auto_exposure);
-  for (size_t i = 0; i < linear.size(); ++i) {
-    const double v = linear[i] * gain;
-    int code;
-    if (ro.sensor_noise > 0.0) {
-      Rng noise(mix_seed(noise_seed, i));
-      const double g = std::pow(std::clamp(v, 0.0, 1.0), inv_gamma) + ro.sensor_noise * noise.normal();
-      code = static_cast<int>(std::clamp(g, 0.0, 1.0) * 255.0 + 0.5);
-    } else {
-      const double c = std::clamp(v, 0.0, 1.0);
-      code = code_at_bin[static_cast<size_t>(c * kCodeBins)];
-      while (c >= code_threshold[code]) ++code;
-    }
-    out.rgb[i] = static_cast<uint8_t>(code);
-  }
+  return linear;
+}
+
+RenderedFrame SyntheticColon::render(const CameraPose& pose, const ColonRenderOptions& ro,
+                                     uint64_t noise_seed) const {
+  ro.validate();
+  const Intrinsics K = ro.resolved_intrinsics();
+  RenderedFrame out;
+  out.height = ro.height;
+  out.width = ro.width;
+  out.K = K;
+  out.pose = pose;
+  out.rgb.assign(static_cast<size_t>(ro.height * ro.width * 3), 0);
+  out.depth_mm.assign(static_cast<size_t>(ro.height * ro.width), 0.0f);
+  // Geometry, shading, exposure, encoding: each stage reads only what the one before made.
+  const auto view = impl_->rasterise(pose, ro, K);
+  if (!view) return out;  // the camera sees no stretch of the tube
+  auto linear = impl_->shade(*view, ro, K, out.depth_mm);
+  const double gain = expose(linear, ro);
+  encode(linear, gain, ro, noise_seed, out.rgb);
   return out;
 }
 

@@ -40,9 +40,6 @@ constexpr const char* kModelMethod = "model";
 constexpr size_t kStripFrames = 8;
 constexpr int64_t kStripTileWidth = 160;
 constexpr size_t kMaxIdChars = 80;
-// ip_basic_fill inverts depth about max_depth_mm, which must exceed every sample (StereoMIS depth
-// reaches 250 mm, beyond the option's C3VD-sized default): keep this margin above the deepest one.
-constexpr double kIpBasicDepthMargin = 1.1;
 
 using Clock = std::chrono::steady_clock;
 
@@ -53,10 +50,7 @@ double elapsed_ms(Clock::time_point since) {
 // A baseline maps sparse depth [1,H,W] mm to dense depth [1,H,W] mm.
 torch::Tensor run_baseline(const std::string& name, const torch::Tensor& sparse_1hw) {
   if (name == "nearest") return data::nearest_fill(sparse_1hw);
-  data::IpBasicOptions options;
-  const double deepest = sparse_1hw.numel() > 0 ? sparse_1hw.max().item<double>() : 0.0;
-  options.max_depth_mm = std::max(options.max_depth_mm, kIpBasicDepthMargin * deepest + 1.0);
-  return data::ip_basic_fill(sparse_1hw, options);
+  return data::ip_basic_fill(sparse_1hw, data::ip_basic_options_for(sparse_1hw));
 }
 
 // The GT as [H,W] float32 CPU, or why it cannot be used.
@@ -239,13 +233,6 @@ void create_folder(const std::string& dir) {
 }
 
 // Everything one evaluated frame contributes.
-struct FrameOutcome {
-  pipeline::CompletionResult completion;
-  torch::Tensor sparse_hw;                   // [H,W] mm, what the pipeline and the baselines got
-  torch::Tensor eval_mask;                   // [H,W] bool, valid GT and valid output
-  std::vector<torch::Tensor> baseline_depth; // [H,W] mm each
-  std::vector<FrameRecord> records;          // model first
-};
 
 }  // namespace
 
@@ -474,12 +461,174 @@ void write_sequence_plots(EvalSummary& s, const EvaluatorOptions& o, const std::
   s.plot_files.push_back(strip);
 }
 
+
+// --- one run: scoring a frame, accumulating, reporting -------------------------------------------
+
+// Every method's completion of one frame and its scores, judged on the same pixels.
+struct FrameOutcome {
+  pipeline::CompletionInput input;            // what the pipeline got (the evaluator's samples)
+  pipeline::CompletionResult completion;
+  torch::Tensor gt;                           // [H,W] mm
+  torch::Tensor sparse_hw;                    // [H,W] mm, what the pipeline and the baselines got
+  torch::Tensor eval_mask;                    // [H,W] bool, valid GT the network sees
+  double coverage = 0.0;                      // share of eval_mask the model's output covers
+  std::vector<torch::Tensor> baseline_depth;  // [H,W] mm each
+  std::vector<FrameRecord> records;           // model first
+};
+
+// The frame's sparse input as the evaluator measures it: its own samples (seeded by the frame's
+// index alone, so a frame gets the same samples in any run or subset), or the source's.
+pipeline::CompletionInput evaluated_input(const EvaluatorOptions& o, const EvalFrame& frame, int64_t index,
+                                          const torch::Tensor& gt, const torch::Tensor& gt_valid) {
+  pipeline::CompletionInput input = frame.input;
+  if (o.points <= 0) return input;
+  data::Rng rng(data::mix_seed(o.seed, static_cast<uint64_t>(index)));
+  data::DepthSample truth;
+  truth.gt_depth_mm = torch::where(gt_valid, gt, torch::zeros_like(gt)).unsqueeze(0);
+  const auto sensor = data::sensor_for_count(o.sensor, o.points, gt.size(0), gt.size(1));
+  // Only a stereo-like sensor looks at the image (texture, highlights).
+  if (sensor.pattern == data::SparsePattern::kStereo) truth.rgb = sensor_rgb(input, gt.size(0), gt.size(1));
+  input.sparse_depth_mm = data::simulate_sparse_depth(truth, sensor, rng)[0].contiguous();
+  input.sparse_points_mm = torch::Tensor();
+  return input;
+}
+
+// Scores one frame into `out`; returns why the frame is skipped instead.
+std::optional<std::string> score_frame(pipeline::CompletionPipeline& pipeline, const EvaluatorOptions& o,
+                                       const EvalFrame& frame, int64_t index, FrameOutcome& out) {
+  if (auto problem = prepare_gt(frame, out.gt)) return problem;
+  const auto& gt = out.gt;
+  const auto gt_valid = torch::isfinite(gt) & (gt > kValidDepthThresholdMm);  // [H,W]
+  const auto gt_count = gt_valid.sum().item<int64_t>();
+  if (gt_count == 0) return std::string("no valid ground-truth pixel");
+  out.input = evaluated_input(o, frame, index, gt, gt_valid);
+  if (frame.recorded_depth_mm.defined()) {
+    out.sparse_hw = sparse_image(out.input, gt.size(0), gt.size(1));
+    if (auto problem = recorded_completion(frame, out.input, out.sparse_hw, gt, out.completion)) return problem;
+  } else {
+    try {
+      out.completion = pipeline.complete(out.input);
+    } catch (const pipeline::InputError& e) {
+      return std::string(e.what());
+    }
+    // The samples as the pipeline read them (points projected once, there).
+    out.sparse_hw = out.completion.sparse_depth_mm;
+  }
+  const auto& c = out.completion;
+  // Every method is judged on the valid GT the network sees (a crop's cut-off is nobody's
+  // error); where the completion is invalid (out of its depth range) its depth is 0 and counts
+  // as wrong, so a model cannot improve its figures by refusing pixels.
+  out.eval_mask = gt_valid & c.supported.to(torch::kCPU, torch::kBool);
+  const auto eval_count = out.eval_mask.sum().item<int64_t>();
+  if (eval_count == 0) {
+    return "the network sees none of the " + std::to_string(gt_count) + " valid ground-truth pixels";
+  }
+  // Zeroing the GT outside the common mask makes compute_depth_metrics judge every method on
+  // exactly these pixels.
+  const auto gt_eval = torch::where(out.eval_mask, gt, torch::zeros_like(gt));
+  out.coverage = (out.eval_mask & c.valid.to(torch::kCPU, torch::kBool)).sum().item<double>() /
+                 static_cast<double>(eval_count);
+  out.records.push_back({index, frame.id, kModelMethod,
+                         compute_depth_metrics(c.depth_mm.to(torch::kCPU, torch::kFloat32), gt_eval), out.coverage,
+                         c.timings.total_ms, c.sparse_count, c.self_check, frame.stamp_s});
+  for (const auto& name : o.baselines) {
+    const auto started = Clock::now();
+    auto dense = run_baseline(name, out.sparse_hw.unsqueeze(0))[0];
+    const double ms = elapsed_ms(started);
+    out.records.push_back({index, frame.id, name, compute_depth_metrics(dense, gt_eval), out.coverage, ms,
+                           c.sparse_count, {}, frame.stamp_s});
+    out.baseline_depth.push_back(std::move(dense));
+  }
+  return std::nullopt;
+}
+
+// The sums of a run over its evaluated frames, turned into the summary's means at the end.
+class RunTotals {
+ public:
+  explicit RunTotals(size_t methods) : metrics_(methods), latency_(methods) {}
+
+  void add(const FrameOutcome& out) {
+    for (size_t m = 0; m < metrics_.size(); ++m) {
+      metrics_[m].add(out.records[m].metrics);
+      latency_[m].push_back(out.records[m].latency_ms);
+    }
+    const auto& c = out.completion;
+    for (size_t i = 0; i < pipeline::kPipelineStageCount; ++i) stage_ms_[i].push_back(c.timings.stage_ms[i]);
+    coverage_ += out.coverage;
+    sparse_ += static_cast<double>(c.sparse_count);
+    residual_median_ += c.residual.median_abs_mm;
+    residual_p90_ += c.residual.p90_abs_mm;
+  }
+
+  // Fills the summary's means over s.frames frames.
+  void finish(EvalSummary& s, const std::vector<std::string>& baselines) const {
+    const double n = static_cast<double>(s.frames);
+    s.model_summary = {kModelMethod, metrics_[0].mean(), summarize_latency(latency_[0])};
+    for (size_t b = 0; b < baselines.size(); ++b) {
+      s.baselines.push_back({baselines[b], metrics_[1 + b].mean(), summarize_latency(latency_[1 + b])});
+    }
+    for (size_t i = 0; i < pipeline::kPipelineStageCount; ++i) s.stage_latency[i] = summarize_latency(stage_ms_[i]);
+    s.coverage = coverage_ / n;
+    s.sparse_count = sparse_ / n;
+    s.sparse_residual_median_mm = residual_median_ / n;
+    s.sparse_residual_p90_mm = residual_p90_ / n;
+  }
+
+ private:
+  std::vector<MetricsAccumulator> metrics_;
+  std::vector<std::vector<double>> latency_;
+  std::array<std::vector<double>, pipeline::kPipelineStageCount> stage_ms_;
+  double coverage_ = 0.0, sparse_ = 0.0, residual_median_ = 0.0, residual_p90_ = 0.0;
+};
+
+// The images of a run's report: a strip of error maps (which frames it shows is known at the end)
+// and the panels of the first frames.
+class RunImages {
+ public:
+  RunImages(const EvaluatorOptions& o) : o_(o) {}
+
+  void add(int64_t index, const EvalFrame& frame, const FrameOutcome& out, EvalSummary& s) {
+    const auto& c = out.completion;
+    const auto& gt = out.gt;
+    const int64_t stride = std::max<int64_t>(1, (gt.size(1) + kStripTileWidth - 1) / kStripTileWidth);
+    const auto error = (c.depth_mm.to(torch::kCPU, torch::kFloat32) - gt).abs();
+    const auto shown = torch::where(out.eval_mask, error, torch::full_like(error, std::nan("")));
+    strip_maps_.push_back(shown.slice(0, 0, c10::nullopt, stride).slice(1, 0, c10::nullopt, stride).contiguous());
+    strip_labels_.push_back("#" + std::to_string(index));
+    if (static_cast<int64_t>(s.panel_files.size()) >= o_.panel_frames) return;
+    DepthPanelInput panel;
+    panel.rgb = panel_rgb(out.input);
+    panel.sparse_depth_mm = out.sparse_hw;
+    panel.prediction = {kModelMethod, c.depth_mm, c.valid};
+    panel.gt_depth_mm = gt;
+    for (size_t b = 0; b < o_.baselines.size(); ++b) panel.extras.push_back({o_.baselines[b], out.baseline_depth[b], {}});
+    const auto path = (fs::path(o_.out_dir) / "panels" / panel_file_name(index, frame.id)).string();
+    write_panel_png(path, render_depth_panel(panel));
+    s.panel_files.push_back(path);
+  }
+
+  // frames.csv, the plots and summary.json.
+  void write_report(EvalSummary& s) const {
+    if (o_.write_csv) {
+      s.frames_csv = (fs::path(o_.out_dir) / "frames.csv").string();
+      write_frames_csv(s.frames_csv, s);
+    }
+    write_sequence_plots(s, o_, strip_maps_, strip_labels_);
+    s.summary_json = (fs::path(o_.out_dir) / "summary.json").string();
+    write_summary_json(s.summary_json, s);
+  }
+
+ private:
+  const EvaluatorOptions& o_;
+  std::vector<torch::Tensor> strip_maps_;
+  std::vector<std::string> strip_labels_;
+};
+
 }  // namespace
 
 EvalSummary Evaluator::run(FrameSource& source) {
   torch::NoGradGuard no_grad;
   const auto& o = options_;
-  const size_t methods = 1 + o.baselines.size();
   EvalSummary s;
   s.source = source.describe();
   s.model = pipeline_.model_name();
@@ -497,120 +646,20 @@ EvalSummary Evaluator::run(FrameSource& source) {
   if (files) create_folder(o.out_dir);
   pipeline::reset_device_peak_memory(pipeline_.device());
 
-  std::vector<MetricsAccumulator> metrics(methods);
-  std::vector<std::vector<double>> latency(methods);
-  std::array<std::vector<double>, pipeline::kPipelineStageCount> stage_ms;
-  double coverage_sum = 0.0, sparse_sum = 0.0, residual_median_sum = 0.0, residual_p90_sum = 0.0;
-
-  std::vector<torch::Tensor> strip_maps;  // per evaluated frame, when files are written
-  std::vector<std::string> strip_labels;
+  RunTotals totals(1 + o.baselines.size());
+  RunImages images(o);
   int64_t index = 0;
   for (auto frame = source.next(); frame; frame = source.next(), ++index) {
-    auto skip = [&](std::string reason) {
-      s.skipped.push_back({index, frame->id, std::move(reason)});
-      if (o.progress) o.progress(index, frame->id, false);
-    };
-    torch::Tensor gt;  // [H,W] mm
-    if (auto problem = prepare_gt(*frame, gt)) {
-      skip(*problem);
-      continue;
-    }
-    const auto gt_valid = torch::isfinite(gt) & (gt > kValidDepthThresholdMm);  // [H,W]
-    const auto gt_count = gt_valid.sum().item<int64_t>();
-    if (gt_count == 0) {
-      skip("no valid ground-truth pixel");
-      continue;
-    }
-    pipeline::CompletionInput input = frame->input;
-    if (o.points > 0) {
-      // Seeded by the frame's index alone, so a frame gets the same samples in any run or subset.
-      data::Rng rng(data::mix_seed(o.seed, static_cast<uint64_t>(index)));
-      data::DepthSample truth;
-      truth.gt_depth_mm = torch::where(gt_valid, gt, torch::zeros_like(gt)).unsqueeze(0);
-      const auto sensor = data::sensor_for_count(o.sensor, o.points, gt.size(0), gt.size(1));
-      // Only a stereo-like sensor looks at the image (texture, highlights).
-      if (sensor.pattern == data::SparsePattern::kStereo) truth.rgb = sensor_rgb(input, gt.size(0), gt.size(1));
-      input.sparse_depth_mm = data::simulate_sparse_depth(truth, sensor, rng)[0].contiguous();
-      input.sparse_points_mm = torch::Tensor();
-    }
-
     FrameOutcome out;
-    if (frame->recorded_depth_mm.defined()) {
-      out.sparse_hw = sparse_image(input, gt.size(0), gt.size(1));
-      if (auto problem = recorded_completion(*frame, input, out.sparse_hw, gt, out.completion)) {
-        skip(*problem);
-        continue;
-      }
-    } else {
-      try {
-        out.completion = pipeline_.complete(input);
-      } catch (const pipeline::InputError& e) {
-        skip(e.what());
-        continue;
-      }
-      // After the pipeline has validated the input (points included).
-      out.sparse_hw = sparse_image(input, gt.size(0), gt.size(1));
-    }
-    const auto& c = out.completion;
-    // Every method is judged on the valid GT the network sees (a crop's cut-off is nobody's
-    // error); where the completion is invalid (out of its depth range) its depth is 0 and counts
-    // as wrong, so a model cannot improve its figures by refusing pixels.
-    out.eval_mask = gt_valid & c.supported.to(torch::kCPU, torch::kBool);
-    const auto eval_count = out.eval_mask.sum().item<int64_t>();
-    if (eval_count == 0) {
-      skip("the network sees none of the " + std::to_string(gt_count) + " valid ground-truth pixels");
+    if (auto problem = score_frame(pipeline_, o, *frame, index, out)) {
+      s.skipped.push_back({index, frame->id, std::move(*problem)});
+      if (o.progress) o.progress(index, frame->id, false);
       continue;
     }
-    // Zeroing the GT outside the common mask makes compute_depth_metrics judge every method on
-    // exactly these pixels.
-    const auto gt_eval = torch::where(out.eval_mask, gt, torch::zeros_like(gt));
-    const double coverage = (out.eval_mask & c.valid.to(torch::kCPU, torch::kBool)).sum().item<double>() /
-                            static_cast<double>(eval_count);
-
-    FrameRecord model_record{index, frame->id, kModelMethod,
-                             compute_depth_metrics(c.depth_mm.to(torch::kCPU, torch::kFloat32), gt_eval),
-                             coverage, c.timings.total_ms, c.sparse_count, c.self_check, frame->stamp_s};
-    out.records.push_back(model_record);
-    for (const auto& name : o.baselines) {
-      const auto started = Clock::now();
-      auto dense = run_baseline(name, out.sparse_hw.unsqueeze(0))[0];
-      const double ms = elapsed_ms(started);
-      out.records.push_back({index, frame->id, name, compute_depth_metrics(dense, gt_eval), coverage, ms, c.sparse_count,
-                             {}, frame->stamp_s});
-      out.baseline_depth.push_back(std::move(dense));
-    }
-
-    for (size_t m = 0; m < methods; ++m) {
-      metrics[m].add(out.records[m].metrics);
-      latency[m].push_back(out.records[m].latency_ms);
-    }
-    for (size_t i = 0; i < pipeline::kPipelineStageCount; ++i) stage_ms[i].push_back(c.timings.stage_ms[i]);
-    coverage_sum += coverage;
-    sparse_sum += static_cast<double>(c.sparse_count);
-    residual_median_sum += c.residual.median_abs_mm;
-    residual_p90_sum += c.residual.p90_abs_mm;
+    totals.add(out);
     s.records.insert(s.records.end(), out.records.begin(), out.records.end());
     ++s.frames;
-    if (files) {
-      // A small copy of the model's error map for the strip (which frames it shows is known at the end).
-      const int64_t stride = std::max<int64_t>(1, (gt.size(1) + kStripTileWidth - 1) / kStripTileWidth);
-      const auto error = (c.depth_mm.to(torch::kCPU, torch::kFloat32) - gt).abs();
-      const auto shown = torch::where(out.eval_mask, error, torch::full_like(error, std::nan("")));
-      strip_maps.push_back(shown.slice(0, 0, c10::nullopt, stride).slice(1, 0, c10::nullopt, stride).contiguous());
-      strip_labels.push_back("#" + std::to_string(index));
-    }
-
-    if (files && static_cast<int64_t>(s.panel_files.size()) < o.panel_frames) {
-      DepthPanelInput panel;
-      panel.rgb = panel_rgb(input);
-      panel.sparse_depth_mm = out.sparse_hw;
-      panel.prediction = {kModelMethod, c.depth_mm, c.valid};
-      panel.gt_depth_mm = gt;
-      for (size_t b = 0; b < o.baselines.size(); ++b) panel.extras.push_back({o.baselines[b], out.baseline_depth[b], {}});
-      const auto path = (fs::path(o.out_dir) / "panels" / panel_file_name(index, frame->id)).string();
-      write_panel_png(path, render_depth_panel(panel));
-      s.panel_files.push_back(path);
-    }
+    if (files) images.add(index, *frame, out, s);
     if (o.progress) o.progress(index, frame->id, true);
   }
 
@@ -622,30 +671,11 @@ EvalSummary Evaluator::run(FrameSource& source) {
                                        "': " + s.skipped.front().reason + ")";
     throw EvalError("no frame evaluated from " + s.source + ": " + why);
   }
-
-  const double n = static_cast<double>(s.frames);
-  s.model_summary = {kModelMethod, metrics[0].mean(), summarize_latency(latency[0])};
-  for (size_t b = 0; b < o.baselines.size(); ++b) {
-    s.baselines.push_back({o.baselines[b], metrics[1 + b].mean(), summarize_latency(latency[1 + b])});
-  }
-  for (size_t i = 0; i < pipeline::kPipelineStageCount; ++i) s.stage_latency[i] = summarize_latency(stage_ms[i]);
-  s.coverage = coverage_sum / n;
-  s.sparse_count = sparse_sum / n;
-  s.sparse_residual_median_mm = residual_median_sum / n;
-  s.sparse_residual_p90_mm = residual_p90_sum / n;
+  totals.finish(s, o.baselines);
   s.peak_host_memory_mb = pipeline::peak_host_memory_mb();
   s.peak_device_memory_mb = pipeline::device_peak_memory_mb(pipeline_.device());
   if (pipeline_.options().self_check.enabled) s.self_check = summarize_self_check(s.records, o.baselines);
-
-  if (files) {
-    if (o.write_csv) {
-      s.frames_csv = (fs::path(o.out_dir) / "frames.csv").string();
-      write_frames_csv(s.frames_csv, s);
-    }
-    write_sequence_plots(s, o, strip_maps, strip_labels);
-    s.summary_json = (fs::path(o.out_dir) / "summary.json").string();
-    write_summary_json(s.summary_json, s);
-  }
+  if (files) images.write_report(s);
   return s;
 }
 

@@ -15,7 +15,8 @@ torch::Tensor prefill_depth(const torch::Tensor& sparse_depth_mm, PrefillSource 
   filled.reserve(static_cast<size_t>(sparse.size(0)));
   for (int64_t b = 0; b < sparse.size(0); ++b) {
     const auto one = sparse[b];  // [1,H,W]
-    filled.push_back(source == PrefillSource::kNearest ? data::nearest_fill(one) : data::ip_basic_fill(one));
+    filled.push_back(source == PrefillSource::kNearest ? data::nearest_fill(one)
+                                                       : data::ip_basic_fill(one, data::ip_basic_options_for(one)));
   }
   return torch::stack(filled).to(sparse_depth_mm.options());
 }
