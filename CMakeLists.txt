@@ -73,11 +73,13 @@ endoddc_core_component(io        DEPS yaml-cpp nlohmann_json::nlohmann_json)
 endoddc_core_component(diffusion)
 endoddc_core_component(data      DEPS ${OpenCV_LIBS} ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES} nlohmann_json::nlohmann_json
                                 INCLUDES ${OpenCV_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+# The synthetic colon renderer, its datasets and writer (on top of data: samples, writers, sensors).
+endoddc_core_component(synthetic DEPS endoddc_core_data)
 endoddc_core_component(model     DEPS endoddc_core_diffusion endoddc_core_data endoddc_core_io)
 endoddc_core_component(pipeline  DEPS endoddc_core_model endoddc_core_data endoddc_core_io)
 endoddc_core_component(eval      DEPS endoddc_core_pipeline endoddc_core_data endoddc_core_model endoddc_core_io
                                 ${OpenCV_LIBS} INCLUDES ${OpenCV_INCLUDE_DIRS})
-endoddc_core_component(train     DEPS endoddc_core_eval endoddc_core_pipeline endoddc_core_model
+endoddc_core_component(train     DEPS endoddc_core_eval endoddc_core_pipeline endoddc_core_model endoddc_core_synthetic
                                 endoddc_core_data endoddc_core_io)
 # The shipped default model, linked into the pipeline library (include/endoddc/pipeline/shipped_model.h).
 set(ENDODDC_SHIPPED_MODEL "${PROJECT_SOURCE_DIR}/models/endoddc_cpu.safetensors")
@@ -106,9 +108,9 @@ target_link_libraries(endoddc_core INTERFACE ${ENDODDC_CORE_COMPONENTS})
 
 # Tools of the core (one folder per executable under src/tools/<name>/), with the components each
 # links when it needs less than the whole core.
-set(ENDODDC_TOOL_synth_DEPS endoddc_core_data)
+set(ENDODDC_TOOL_synth_DEPS endoddc_core_synthetic)
 set(ENDODDC_TOOL_convert_DEPS endoddc_core_model endoddc_core_io)
-set(ENDODDC_TOOL_bench_DEPS endoddc_core_eval)
+set(ENDODDC_TOOL_bench_DEPS endoddc_core_eval endoddc_core_synthetic)
 set(ENDODDC_TOOL_evaluate_DEPS endoddc_core_eval)
 set(ENDODDC_TOOL_train_DEPS endoddc_core_train)
 endoddc_add_tools()

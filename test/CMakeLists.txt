@@ -42,7 +42,8 @@ foreach(source IN LISTS test_sources)
   else()
     set(component endoddc_core)
   endif()
-  target_link_libraries(${name} PRIVATE ${component} endoddc_test_support GTest::gtest_main)
+  # Rendered frames are every floor's test fixture, so the renderer is linked to every test.
+  target_link_libraries(${name} PRIVATE ${component} endoddc_core_synthetic endoddc_test_support GTest::gtest_main)
   endoddc_use_torch(${name})
   add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
   # One intra-op thread: on 2 shared cores OpenMP's spinning workers make small tensors many times

@@ -2,7 +2,7 @@
 # config/train/shipped_fast.yaml, fine-tunes it for a 2-step diffusion), on a 2-core CPU in about
 # 40 minutes:
 #   endoddc_train --config config/train/shipped.yaml --out runs/shipped
-# Randomized synthetic colon scenes (lights, exposure, tissue, wall shape; data/scene_randomization.h)
+# Randomized synthetic colon scenes (lights, exposure, tissue, wall shape; synthetic/scene_randomization.h)
 # so the model does not learn one renderer setting. 60 scenes of 25 frames each epoch, fresh sparse
 # points and augmentation every epoch, rendered at the network size of config/model/cpu.yaml.
 data:

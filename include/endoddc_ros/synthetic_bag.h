@@ -1,7 +1,7 @@
 // Bags of synthetic endoscope sequences (endoddc_synth_bag): what a recording of the robot's
 // camera and depth sensor looks like, with the ground truth a real recording lacks.
 //
-// One temporally coherent camera path through a rendered colon (data::synthetic_sequence_options,
+// One temporally coherent camera path through a rendered colon (synthetic::synthetic_sequence_options,
 // the frames endoddc_synth --sequence writes), stamped at the sequence's frame rate from
 // `start_s`. Per frame, all with the colour image's stamp:
 //   colour      sensor_msgs/Image rgb8, frame `camera_frame`
@@ -23,8 +23,8 @@
 #include <sensor_msgs/PointCloud2.h>
 #include <torch/torch.h>
 
-#include "endoddc/data/synthetic_colon_dataset.h"
-#include "endoddc/data/synthetic_writer.h"
+#include "endoddc/synthetic/synthetic_colon_dataset.h"
+#include "endoddc/synthetic/synthetic_writer.h"
 #include "endoddc_ros/bag_topics.h"
 #include "endoddc_ros/image_conversions.h"
 
@@ -57,7 +57,7 @@ SyntheticFrameMessages frame_messages(const torch::Tensor& rgb, const torch::Ten
 /// Frame `index` of a rendered sequence as messages stamped `stamp`, its `points` samples drawn as
 /// the evaluator draws them (Rng(mix_seed(sparse_seed, index)), EvaluatorOptions): evaluating the
 /// messages' own samples equals evaluating the sequence with --points and that seed.
-SyntheticFrameMessages sequence_frame_messages(const endoddc::data::SyntheticColonDataset& sequence, int64_t index,
+SyntheticFrameMessages sequence_frame_messages(const endoddc::synthetic::SyntheticColonDataset& sequence, int64_t index,
                                                int64_t points, uint64_t sparse_seed, const ros::Time& stamp,
                                                const TofMount& mount, DepthEncoding sparse_encoding,
                                                DepthEncoding gt_encoding);
@@ -65,7 +65,7 @@ SyntheticFrameMessages sequence_frame_messages(const endoddc::data::SyntheticCol
 struct SyntheticBagOptions {
   std::string out_file;
   /// The sequence: frames, seed, size, frame_rate_hz, settings, sequence_step_mm (out_dir unused).
-  endoddc::data::SynthWriterOptions sequence;
+  endoddc::synthetic::SynthWriterOptions sequence;
   int64_t points = 500;        ///< sparse samples per frame
   uint64_t sparse_seed = 43;   ///< of the per-frame sampling
   double start_s = 1.0;        ///< stamp of the first frame (ROS time 0 means "unset")

@@ -11,7 +11,7 @@
 
 #include "endoddc/data/random.h"
 #include "endoddc/data/sparse_sampling.h"
-#include "endoddc/data/synthetic_colon_dataset.h"
+#include "endoddc/synthetic/synthetic_colon_dataset.h"
 #include "endoddc/io/config_error.h"
 #include "endoddc/pipeline/projection.h"
 
@@ -79,7 +79,7 @@ SyntheticFrameMessages frame_messages(const torch::Tensor& rgb, const torch::Ten
   return m;
 }
 
-SyntheticFrameMessages sequence_frame_messages(const endoddc::data::SyntheticColonDataset& sequence, int64_t index,
+SyntheticFrameMessages sequence_frame_messages(const endoddc::synthetic::SyntheticColonDataset& sequence, int64_t index,
                                                int64_t points, uint64_t sparse_seed, const ros::Time& stamp,
                                                const TofMount& mount, DepthEncoding sparse_encoding,
                                                DepthEncoding gt_encoding) {
@@ -110,7 +110,7 @@ SyntheticBagReport write_synthetic_bag(const SyntheticBagOptions& options,
   namespace data = endoddc::data;
   auto sequence = options.sequence;
   sequence.sequence = true;
-  const data::SyntheticColonDataset dataset(data::synthetic_sequence_options(sequence));
+  const endoddc::synthetic::SyntheticColonDataset dataset(endoddc::synthetic::synthetic_sequence_options(sequence));
   const auto parent = std::filesystem::path(options.out_file).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent);
 

@@ -22,8 +22,8 @@
 #include "endoddc/data/random.h"
 #include "endoddc/data/sensor_range.h"
 #include "endoddc/data/sparse_sampling.h"
-#include "endoddc/data/synthetic_colon_dataset.h"
-#include "endoddc/data/synthetic_writer.h"
+#include "endoddc/synthetic/synthetic_colon_dataset.h"
+#include "endoddc/synthetic/synthetic_writer.h"
 #include "endoddc/eval/depth_panel.h"
 #include "endoddc/io/config_error.h"
 #include "endoddc/io/options_document.h"
@@ -39,8 +39,8 @@ constexpr int64_t kHeight = 64;
 constexpr int64_t kWidth = 80;
 constexpr int64_t kFrames = 3;
 
-data::SyntheticColonDatasetOptions synthetic_options(int64_t frames = kFrames) {
-  data::SyntheticColonDatasetOptions o;
+synthetic::SyntheticColonDatasetOptions synthetic_options(int64_t frames = kFrames) {
+  synthetic::SyntheticColonDatasetOptions o;
   o.render.height = kHeight;
   o.render.width = kWidth;
   o.frames = frames;
@@ -50,7 +50,7 @@ data::SyntheticColonDatasetOptions synthetic_options(int64_t frames = kFrames) {
 }
 
 std::unique_ptr<FrameSource> synthetic_source(int64_t max_frames = 0) {
-  return std::make_unique<DatasetFrameSource>(data::SyntheticColonDataset(synthetic_options()), "synthetic", max_frames);
+  return std::make_unique<DatasetFrameSource>(synthetic::SyntheticColonDataset(synthetic_options()), "synthetic", max_frames);
 }
 
 // One pipeline for all tests (building it is the slow part); random weights from a fixed seed.
@@ -105,7 +105,7 @@ class ListSource : public FrameSource {
 };
 
 EvalFrame synthetic_frame(size_t index) {
-  data::SyntheticColonDataset dataset(synthetic_options());
+  synthetic::SyntheticColonDataset dataset(synthetic_options());
   return DatasetFrameSource::to_eval_frame(dataset.get(index));
 }
 
@@ -114,7 +114,7 @@ void expect_metrics_eq(const DepthMetrics& a, const DepthMetrics& b, const std::
 }
 
 TEST(DatasetFrameSource, ConvertsSamplesAndStopsAtMaxFrames) {
-  data::SyntheticColonDataset dataset(synthetic_options());
+  synthetic::SyntheticColonDataset dataset(synthetic_options());
   const auto sample = dataset.get(0);
   DatasetFrameSource source(dataset, "synthetic", 2);
   EXPECT_EQ(source.size(), 2u);
@@ -271,7 +271,7 @@ TEST(Evaluator, WritesCsvSummaryAndPanels) {
 
   // Panels of the first two frames, RGB | sparse | model | GT | error + 2 x (baseline, error).
   ASSERT_EQ(summary.panel_files.size(), 2u);
-  data::SyntheticColonDataset dataset(synthetic_options());
+  synthetic::SyntheticColonDataset dataset(synthetic_options());
   for (size_t i = 0; i < 2; ++i) {
     const auto expected = dir.file("out/panels/" + panel_file_name(static_cast<int64_t>(i), dataset.get(i).id));
     EXPECT_EQ(summary.panel_files[i], expected);
@@ -446,17 +446,17 @@ TEST(Sweep, RejectsBadCounts) {
 
 TEST(MakeDatasetSource, ReadsTheTestSplitOfSynthFolders) {
   test::TempDir dir("evaluator_sources");
-  for (const auto format : {data::SynthFormat::kC3vd, data::SynthFormat::kH5}) {
-    data::SynthWriterOptions w;
-    w.out_dir = dir.file(format == data::SynthFormat::kC3vd ? "c3vd" : "h5");
+  for (const auto format : {synthetic::SynthFormat::kC3vd, synthetic::SynthFormat::kH5}) {
+    synthetic::SynthWriterOptions w;
+    w.out_dir = dir.file(format == synthetic::SynthFormat::kC3vd ? "c3vd" : "h5");
     w.format = format;
     w.frames = 10;
     w.height = kHeight;
     w.width = kWidth;
     w.frames_per_sequence = 5;
     w.split_fractions = {0.6, 0.2, 0.2};
-    data::write_synthetic(w);
-    const std::string name = format == data::SynthFormat::kC3vd ? "c3vd" : "h5";
+    synthetic::write_synthetic(w);
+    const std::string name = format == synthetic::SynthFormat::kC3vd ? "c3vd" : "h5";
     auto source = make_dataset_source(w.out_dir, name, 0);
     int64_t count = 0;
     while (auto frame = source->next()) {

@@ -13,7 +13,7 @@
 #include "endoddc/common/autocast_state.h"
 #include "endoddc/data/random.h"
 #include "endoddc/data/sparse_sampling.h"
-#include "endoddc/data/synthetic_colon.h"
+#include "endoddc/synthetic/synthetic_colon.h"
 #include "endoddc/io/config_error.h"
 #include "endoddc/model/model_weights.h"
 #include "endoddc/pipeline/projection.h"

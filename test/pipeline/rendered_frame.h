@@ -5,7 +5,7 @@
 
 #include "endoddc/data/random.h"
 #include "endoddc/data/sparse_sampling.h"
-#include "endoddc/data/synthetic_colon.h"
+#include "endoddc/synthetic/synthetic_colon.h"
 #include "endoddc/pipeline/completion_pipeline.h"
 
 namespace endoddc::pipeline {
@@ -17,12 +17,12 @@ struct RenderedFrame {
 
 /// The default scene of `seed` at pose 2, with `points` uniform sparse samples drawn with `seed`.
 inline RenderedFrame render_frame(int64_t height, int64_t width, int64_t points, uint64_t seed) {
-  data::ColonRenderOptions render;
+  synthetic::ColonRenderOptions render;
   render.height = height;
   render.width = width;
-  const data::SyntheticColon colon(data::ColonSceneOptions{}, seed);
-  const auto rendered = colon.render(colon.path_pose(data::CameraPathOptions{}, 2), render);
-  const auto sample = data::to_depth_sample(rendered, "test");
+  const synthetic::SyntheticColon colon(synthetic::ColonSceneOptions{}, seed);
+  const auto rendered = colon.render(colon.path_pose(synthetic::CameraPathOptions{}, 2), render);
+  const auto sample = synthetic::to_depth_sample(rendered, "test");
   data::Rng rng(seed);
   RenderedFrame frame;
   frame.input.image = torch::from_blob(const_cast<uint8_t*>(rendered.rgb.data()), {height, width, 3}, torch::kUInt8).clone();

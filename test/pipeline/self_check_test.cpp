@@ -5,7 +5,7 @@
 #include "endoddc/data/baselines.h"
 #include "endoddc/data/random.h"
 #include "endoddc/data/sparse_sampling.h"
-#include "endoddc/data/synthetic_colon.h"
+#include "endoddc/synthetic/synthetic_colon.h"
 #include "endoddc/io/config_error.h"
 #include "endoddc/pipeline/completion_pipeline.h"
 
@@ -95,12 +95,12 @@ struct RenderedInput {
 };
 
 RenderedInput rendered_frame(uint64_t seed, int64_t frame) {
-  const data::SyntheticColon colon(data::ColonSceneOptions{}, seed);
-  data::ColonRenderOptions render;
+  const synthetic::SyntheticColon colon(synthetic::ColonSceneOptions{}, seed);
+  synthetic::ColonRenderOptions render;
   render.height = 128;
   render.width = 160;
-  const auto rendered = colon.render(colon.path_pose(data::CameraPathOptions{}, frame), render);
-  const auto sample = data::to_depth_sample(rendered, "test");
+  const auto rendered = colon.render(colon.path_pose(synthetic::CameraPathOptions{}, frame), render);
+  const auto sample = synthetic::to_depth_sample(rendered, "test");
   data::Rng rng(seed * 100 + static_cast<uint64_t>(frame));
   RenderedInput r;
   r.sparse = data::sample_uniform(sample.gt_depth_mm, 500, rng);

@@ -11,10 +11,10 @@
 
 #include "endoddc/data/baselines.h"
 #include "endoddc/data/random.h"
-#include "endoddc/data/scene_randomization.h"
+#include "endoddc/synthetic/scene_randomization.h"
 #include "endoddc/data/sensor_range.h"
 #include "endoddc/data/sparse_sampling.h"
-#include "endoddc/data/synthetic_colon.h"
+#include "endoddc/synthetic/synthetic_colon.h"
 #include "endoddc/pipeline/completion_pipeline.h"
 #include "support/tf32_off.h"
 
@@ -32,10 +32,10 @@ struct UnseenFrame {
 // A rendered scene of the training randomization with a seed no training run used
 // (config/train/shipped.yaml: 43), and 500 uniform samples, the count the model was trained at.
 UnseenFrame unseen_frame(uint64_t seed, int64_t pose = 3) {
-  const auto settings = data::draw_settings(data::training_randomization(), {}, seed);
-  const data::SyntheticColon colon(settings.scene, seed);
-  const auto rendered = colon.render(colon.path_pose(data::CameraPathOptions{}, pose), settings.render, seed);
-  const auto sample = data::to_depth_sample(rendered, "unseen");
+  const auto settings = synthetic::draw_settings(synthetic::training_randomization(), {}, seed);
+  const synthetic::SyntheticColon colon(settings.scene, seed);
+  const auto rendered = colon.render(colon.path_pose(synthetic::CameraPathOptions{}, pose), settings.render, seed);
+  const auto sample = synthetic::to_depth_sample(rendered, "unseen");
   data::Rng rng(seed);
   UnseenFrame frame;
   frame.sparse_mm = data::sample_uniform(sample.gt_depth_mm, 500, rng)[0];

@@ -28,7 +28,7 @@
 
 #include "endoddc/data/random.h"
 #include "endoddc/data/sparse_sampling.h"
-#include "endoddc/data/synthetic_colon.h"
+#include "endoddc/synthetic/synthetic_colon.h"
 #include "endoddc_ros/image_conversions.h"
 #include "endoddc_ros/synthetic_bag.h"
 
@@ -48,11 +48,11 @@ struct TestFrame {
 };
 
 TestFrame make_frame(int index, double stamp_s) {
-  const endoddc::data::SyntheticColon colon(endoddc::data::ColonSceneOptions{}, 77);
-  endoddc::data::ColonRenderOptions render;
+  const endoddc::synthetic::SyntheticColon colon(endoddc::synthetic::ColonSceneOptions{}, 77);
+  endoddc::synthetic::ColonRenderOptions render;
   render.height = kHeight;
   render.width = kWidth;
-  const auto r = colon.render(colon.path_pose(endoddc::data::CameraPathOptions{}, index), render, 5 + index);
+  const auto r = colon.render(colon.path_pose(endoddc::synthetic::CameraPathOptions{}, index), render, 5 + index);
   TestFrame f;
   f.gt_mm = torch::from_blob(const_cast<float*>(r.depth_mm.data()), {kHeight, kWidth}, torch::kFloat).clone();
   endoddc::data::Rng rng(100 + index);

@@ -39,7 +39,7 @@ struct TrainDataOptions {
   int64_t height = 256;      ///< synthetic: rendered frame size (= the model's input size)
   int64_t width = 320;
   /// synthetic: every scene draws its renderer settings from the training ranges
-  /// (data/scene_randomization.h) instead of the renderer's defaults.
+  /// (synthetic/scene_randomization.h) instead of the renderer's defaults.
   bool randomize = true;
   /// The reference's training augmentation (flip, rotation, zoom, colour jitter, crop back to
   /// height x width; NETWORK.md §11.6).

@@ -16,7 +16,7 @@
 #include "endoddc/data/h5_list_dataset.h"
 #include "endoddc/data/image_folder_dataset.h"
 #include "endoddc/data/random.h"
-#include "endoddc/data/synthetic_colon_dataset.h"
+#include "endoddc/synthetic/synthetic_colon_dataset.h"
 #include "endoddc/data/transforms.h"
 #include "endoddc/diffusion/seeded_noise.h"
 #include "endoddc/eval/evaluator.h"
@@ -94,14 +94,14 @@ SampleSource make_source(const TrainDataOptions& d, bool training) {
   switch (d.format) {
     case DataFormat::kSynthetic: {
       if (!training && d.val_frames == 0) return {};
-      data::SyntheticColonDatasetOptions o;
+      synthetic::SyntheticColonDatasetOptions o;
       o.render.height = d.height;
       o.render.width = d.width;
       o.frames = training ? d.frames : d.val_frames;
       o.frames_per_sequence = std::min<int64_t>(o.frames, 25);
       o.seed = training ? d.seed : data::mix_seed(d.seed, kValidationScenes);
-      if (d.randomize) o.randomization = data::training_randomization();
-      return wrap(data::SyntheticColonDataset(o, processing));
+      if (d.randomize) o.randomization = synthetic::training_randomization();
+      return wrap(synthetic::SyntheticColonDataset(o, processing));
     }
     case DataFormat::kC3vd: {
       const auto folder = split_folder(d.dir, training ? "train" : "val");

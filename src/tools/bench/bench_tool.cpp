@@ -8,7 +8,7 @@
 #include "common/pipeline_flags.h"
 #include "endoddc/data/random.h"
 #include "endoddc/data/sparse_sampling.h"
-#include "endoddc/data/synthetic_colon.h"
+#include "endoddc/synthetic/synthetic_colon.h"
 #include "endoddc/io/config_error.h"
 #include "endoddc/pipeline/completion_pipeline.h"
 #include "endoddc/pipeline/device.h"
@@ -18,12 +18,12 @@ namespace {
 
 // A rendered colon frame (realistic image statistics) with `points` uniform sparse samples.
 pipeline::CompletionInput synthetic_frame(int64_t height, int64_t width, int64_t points) {
-  data::ColonRenderOptions render;
+  synthetic::ColonRenderOptions render;
   render.height = height;
   render.width = width;
-  const data::SyntheticColon colon(data::ColonSceneOptions{}, /*seed=*/1);
-  const auto frame = colon.render(colon.path_pose(data::CameraPathOptions{}, 0), render);
-  const auto sample = data::to_depth_sample(frame, "bench");
+  const synthetic::SyntheticColon colon(synthetic::ColonSceneOptions{}, /*seed=*/1);
+  const auto frame = colon.render(colon.path_pose(synthetic::CameraPathOptions{}, 0), render);
+  const auto sample = synthetic::to_depth_sample(frame, "bench");
   data::Rng rng(7);
   pipeline::CompletionInput input;
   input.image = torch::from_blob(const_cast<uint8_t*>(frame.rgb.data()), {height, width, 3}, torch::kUInt8).clone();

@@ -8,10 +8,11 @@
 
 #include "common/tool_main.h"
 #include "endoddc/data/data_error.h"
-#include "endoddc/data/synthetic_writer.h"
+#include "endoddc/synthetic/synthetic_writer.h"
 
 int main(int argc, char** argv) {
-  using namespace endoddc::data;
+  using namespace endoddc::synthetic;
+  using endoddc::data::DataError;
   CLI::App app{"Writes synthetic colon frames (RGB, exact depth in mm, C3VD-like intrinsics)."};
   SynthWriterOptions o;
   std::string format = "c3vd";

@@ -16,7 +16,7 @@
 
 #include "data/temp_dir.h"
 #include "endoddc/data/image_folder_dataset.h"
-#include "endoddc/data/synthetic_writer.h"
+#include "endoddc/synthetic/synthetic_writer.h"
 #include "endoddc/io/config_error.h"
 
 namespace endoddc::tools {
@@ -61,16 +61,16 @@ Json read_json(const std::string& path) {
 }
 
 // A synthetic dataset with a 3-frame test split.
-std::string write_dataset(const test::TempDir& dir, data::SynthFormat format) {
-  data::SynthWriterOptions w;
-  w.out_dir = dir.file(format == data::SynthFormat::kC3vd ? "c3vd" : "h5");
+std::string write_dataset(const test::TempDir& dir, synthetic::SynthFormat format) {
+  synthetic::SynthWriterOptions w;
+  w.out_dir = dir.file(format == synthetic::SynthFormat::kC3vd ? "c3vd" : "h5");
   w.format = format;
   w.frames = 10;
   w.height = kHeight;
   w.width = kWidth;
   w.frames_per_sequence = 5;
   w.split_fractions = {0.5, 0.2, 0.3};
-  data::write_synthetic(w);
+  synthetic::write_synthetic(w);
   return w.out_dir;
 }
 
@@ -196,7 +196,7 @@ TEST(EvaluateTool, HelpAndBadCommandLines) {
 
 TEST(EvaluateTool, EvaluatesAC3vdFolderAndPrintsTheSummary) {
   test::TempDir dir("evaluate_tool_c3vd");
-  const auto data = write_dataset(dir, data::SynthFormat::kC3vd);
+  const auto data = write_dataset(dir, synthetic::SynthFormat::kC3vd);
   auto args = tiny_args(data, "c3vd", dir.file("out"));
   args.insert(args.end(), {"--frames", "2", "--points", "300", "--panels", "1"});
   const auto r = run_tool_with(args);
@@ -219,7 +219,7 @@ TEST(EvaluateTool, EvaluatesAC3vdFolderAndPrintsTheSummary) {
 
 TEST(EvaluateTool, SweepOnAnH5Split) {
   test::TempDir dir("evaluate_tool_h5");
-  const auto data = write_dataset(dir, data::SynthFormat::kH5);
+  const auto data = write_dataset(dir, synthetic::SynthFormat::kH5);
   auto args = tiny_args(data, "h5", dir.file("out"));
   args.insert(args.end(), {"--frames", "2", "--sweep", "50,500,5000", "--baselines", "nearest", "--panels", "0"});
   const auto r = run_tool_with(args);

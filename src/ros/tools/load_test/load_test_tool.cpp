@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <ros/ros.h>
 
-#include "endoddc/data/synthetic_colon_dataset.h"
+#include "endoddc/synthetic/synthetic_colon_dataset.h"
 #include "endoddc/eval/latency_stats.h"
 #include "endoddc_ros/bag_topics.h"
 #include "endoddc_ros/synthetic_bag.h"
@@ -33,13 +33,13 @@ double resident_mb(int64_t pid) {
 }
 
 std::vector<SyntheticFrameMessages> render_frames(const LoadTestOptions& o) {
-  endoddc::data::SynthWriterOptions sequence;
+  endoddc::synthetic::SynthWriterOptions sequence;
   sequence.frames = kDistinctFrames;
   sequence.seed = 1000;
   sequence.height = o.height;
   sequence.width = o.width;
   sequence.sequence = true;
-  const endoddc::data::SyntheticColonDataset dataset(endoddc::data::synthetic_sequence_options(sequence));
+  const endoddc::synthetic::SyntheticColonDataset dataset(endoddc::synthetic::synthetic_sequence_options(sequence));
   std::vector<SyntheticFrameMessages> frames;
   for (int64_t i = 0; i < kDistinctFrames; ++i) {
     frames.push_back(sequence_frame_messages(dataset, i, o.points, /*sparse_seed=*/0, ros::Time(1.0), TofMount{},

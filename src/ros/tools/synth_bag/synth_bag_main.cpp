@@ -6,7 +6,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/tool_main.h"
-#include "endoddc/data/synthetic_writer.h"
+#include "endoddc/synthetic/synthetic_writer.h"
 #include "endoddc_ros/synthetic_bag.h"
 
 int main(int argc, char** argv) {
@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
   app.add_option("--points", o.points, "sparse samples per frame, uniform over the valid ground truth");
   app.add_option("--sparse-seed", o.sparse_seed, "seed of the sparse sampling (as endoddc_evaluate --seed)");
   app.add_option("--settings", settings, "renderer settings, as endoddc_synth --settings")
-      ->check(CLI::IsMember(endoddc::data::synth_settings_names()));
+      ->check(CLI::IsMember(endoddc::synthetic::synth_settings_names()));
   app.add_option("--sparse-encoding", sparse_encoding, "32FC1 (metres, NaN = none) or 16UC1 (mm, 0 = none)")
       ->check(CLI::IsMember({"32FC1", "16UC1"}));
   app.add_option("--gt-encoding", gt_encoding, "32FC1 (metres) or 16UC1 (mm)")->check(CLI::IsMember({"32FC1", "16UC1"}));
@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   return endoddc::tools::run_tool("endoddc_synth_bag", [&] {
-    o.sequence.settings = endoddc::data::parse_synth_settings(settings);
+    o.sequence.settings = endoddc::synthetic::parse_synth_settings(settings);
     o.sparse_encoding = sparse_encoding == "16UC1" ? DepthEncoding::kMillimetres16 : DepthEncoding::kMetres32;
     o.gt_encoding = gt_encoding == "16UC1" ? DepthEncoding::kMillimetres16 : DepthEncoding::kMetres32;
     const auto report = endoddc_ros::write_synthetic_bag(o, [&](int64_t done, int64_t total) {

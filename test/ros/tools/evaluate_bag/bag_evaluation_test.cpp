@@ -17,7 +17,7 @@
 #include <tf2_msgs/TFMessage.h>
 
 #include "data/temp_dir.h"
-#include "endoddc/data/synthetic_colon_dataset.h"
+#include "endoddc/synthetic/synthetic_colon_dataset.h"
 #include "endoddc/eval/evaluator.h"
 #include "endoddc_ros/bag_frame_source.h"
 #include "endoddc_ros/synthetic_bag.h"
@@ -140,7 +140,7 @@ TEST_F(BagTest, EvaluatingTheBagEqualsEvaluatingTheSequenceItself) {
   endoddc::data::SampleProcessing raw;
   raw.sparse.reset();
   endoddc::eval::DatasetFrameSource direct_source(
-      endoddc::data::SyntheticColonDataset(endoddc::data::synthetic_sequence_options(sequence), raw), "sequence");
+      endoddc::synthetic::SyntheticColonDataset(endoddc::synthetic::synthetic_sequence_options(sequence), raw), "sequence");
   const auto direct = endoddc::eval::Evaluator(pipeline, direct_options).run(direct_source);
 
   endoddc::eval::EvaluatorOptions bag_eval;

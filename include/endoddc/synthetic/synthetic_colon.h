@@ -50,7 +50,7 @@
 #include "endoddc/data/depth_sample.h"
 #include "endoddc/data/intrinsics.h"
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
 
 /// Albedo patterns of the wall (ColonSceneOptions::texture). Each is described by its effect on
 /// the linear albedo A(s, theta) (SyntheticColon::albedo_rgb), which the tests check.
@@ -198,7 +198,7 @@ struct ColonRenderOptions {
   int64_t height = 256;
   int64_t width = 320;
   /// Intrinsics at height x width; unset = C3VD scaled to the size (c3vd_camera().at_size).
-  std::optional<Intrinsics> intrinsics;
+  std::optional<data::Intrinsics> intrinsics;
   double max_depth_mm = 100.0;      ///< deeper pixels are rendered but have depth 0 (invalid)
   double near_mm = 0.5;             ///< near clipping distance
   double view_range_mm = 180.0;     ///< tube arc length rendered ahead of the camera (rays
@@ -217,7 +217,7 @@ struct ColonRenderOptions {
   double sensor_noise = 0.0;        ///< std. dev. of additive Gaussian noise on [0,1] values
 
   /// The intrinsics this frame uses (the explicit ones or C3VD scaled).
-  Intrinsics resolved_intrinsics() const;
+  data::Intrinsics resolved_intrinsics() const;
   /// Throws DataError("ColonRenderOptions", ...) for an empty image or a non-physical value
   /// (including no light guide or more than kMaxLightGuides, a guide beyond kMaxLightOffsetMm,
   /// all strengths 0, an auto-exposure percentile outside (0, 1) or min_gain > max_gain).
@@ -252,7 +252,7 @@ struct RenderedFrame {
   int64_t width = 0;
   std::vector<uint8_t> rgb;       ///< H*W*3, row-major, RGB order, 8 bit
   std::vector<float> depth_mm;    ///< H*W, z-depth in mm, 0 = invalid (no wall or > max_depth)
-  Intrinsics K;
+  data::Intrinsics K;
   CameraPose pose;
 };
 
@@ -304,6 +304,6 @@ class SyntheticColon {
 };
 
 /// The frame as a DepthSample (rgb / 255, sparse depth all zero).
-DepthSample to_depth_sample(const RenderedFrame& frame, std::string id);
+data::DepthSample to_depth_sample(const RenderedFrame& frame, std::string id);
 
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic

@@ -1,4 +1,4 @@
-#include "endoddc/data/synthetic_colon.h"
+#include "endoddc/synthetic/synthetic_colon.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,10 @@
 
 #include "endoddc/data/data_error.h"
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
+// The data floor's types and helpers this file uses.
+using data::DataError;
+using data::Intrinsics;
 namespace {
 
 ColonRenderOptions small_render(int64_t h = 48, int64_t w = 60) {
@@ -773,4 +776,4 @@ TEST(SyntheticColon, RejectsInvalidLightExposureBlurTextureAndShape) {
 }
 
 }  // namespace
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic

@@ -18,11 +18,11 @@
 #include <string>
 #include <vector>
 
-#include "endoddc/data/scene_randomization.h"
-#include "endoddc/data/synthetic_colon.h"
-#include "endoddc/data/synthetic_colon_dataset.h"
+#include "endoddc/synthetic/scene_randomization.h"
+#include "endoddc/synthetic/synthetic_colon.h"
+#include "endoddc/synthetic/synthetic_colon_dataset.h"
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
 
 enum class SynthFormat { kC3vd, kH5 };
 /// "c3vd" or "h5"; throws DataError("format", ...) otherwise.
@@ -100,4 +100,4 @@ struct RenderBenchmark {
 /// Renders `frames` frames of one sequence at the options' size, in this thread.
 RenderBenchmark benchmark_renderer(const SynthWriterOptions& options, int64_t frames);
 
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic

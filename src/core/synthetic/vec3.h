@@ -4,7 +4,7 @@
 #include <array>
 #include <cmath>
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
 
 struct Vec3 {
   double x = 0.0, y = 0.0, z = 0.0;
@@ -27,4 +27,4 @@ inline Vec3 normalized(const Vec3& a) {
   return n > 0.0 ? a * (1.0 / n) : a;
 }
 
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic

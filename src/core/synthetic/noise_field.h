@@ -1,4 +1,4 @@
-// Tabulated 2-D value noise, periodic in y (private to endoddc_core_data).
+// Tabulated 2-D value noise, periodic in y (private to endoddc_core_synthetic).
 #pragma once
 
 #include <algorithm>
@@ -8,7 +8,8 @@
 
 #include "endoddc/data/random.h"
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
+using data::hash64;
 
 /// Value noise in [-1, 1] on a lattice of x_cells columns (x clamped to [0, x_cells - 1]) and
 /// `period` rows that wrap round: eval(x, y) takes x in lattice cells and y in turns (period 1),
@@ -58,4 +59,4 @@ class NoiseField {
   std::vector<float> values_;
 };
 
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic

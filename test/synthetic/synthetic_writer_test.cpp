@@ -1,4 +1,4 @@
-#include "endoddc/data/synthetic_writer.h"
+#include "endoddc/synthetic/synthetic_writer.h"
 
 #include <filesystem>
 #include <fstream>
@@ -11,7 +11,14 @@
 #include "endoddc/data/h5_list_dataset.h"
 #include "endoddc/data/image_folder_dataset.h"
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
+// The data floor's types and helpers this file uses.
+using data::DataError;
+using data::FolderFormat;
+using data::H5ListDataset;
+using data::ImageFolderDataset;
+using data::SampleProcessing;
+using data::write_folder_frame;
 namespace {
 
 using endoddc::test::TempDir;
@@ -159,4 +166,4 @@ TEST(SynthWriter, BadOptions) {
 }
 
 }  // namespace
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic

@@ -1,4 +1,4 @@
-#include "endoddc/data/synthetic_colon_dataset.h"
+#include "endoddc/synthetic/synthetic_colon_dataset.h"
 
 #include <cstring>
 #include <set>
@@ -9,7 +9,17 @@
 #include "endoddc/data/random.h"
 #include "endoddc/data/transforms.h"
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
+// The data floor's types and helpers this file uses.
+using data::DataError;
+using data::DepthInterpolation;
+using data::EvalPreprocess;
+using data::EvalPreprocessOptions;
+using data::SampleProcessing;
+using data::c3vd_camera;
+using data::check_sample;
+using data::collate;
+using data::mix_seed;
 namespace {
 
 SyntheticColonDatasetOptions small_options() {
@@ -197,4 +207,4 @@ TEST(SyntheticColonDataset, RejectsABadRandomization) {
 }
 
 }  // namespace
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic

@@ -1,4 +1,4 @@
-#include "endoddc/data/scene_randomization.h"
+#include "endoddc/synthetic/scene_randomization.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,7 +11,9 @@
 
 #include "endoddc/data/data_error.h"
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
+// The data floor's types and helpers this file uses.
+using data::DataError;
 namespace {
 
 // Every quantity a randomization draws, printed exactly (for equality of settings).
@@ -251,4 +253,4 @@ TEST(SceneRandomization, RejectsBadRanges) {
 }
 
 }  // namespace
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic

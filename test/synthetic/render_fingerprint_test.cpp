@@ -13,10 +13,10 @@
 #include <string>
 #include <vector>
 
-#include "endoddc/data/scene_randomization.h"
-#include "endoddc/data/synthetic_colon.h"
+#include "endoddc/synthetic/scene_randomization.h"
+#include "endoddc/synthetic/synthetic_colon.h"
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
 namespace {
 
 // FNV-1a over the bytes of the colour image and of the depth map.
@@ -80,4 +80,4 @@ TEST(RenderFingerprint, EveryBranchRendersTheRecordedBytes) {
 }
 
 }  // namespace
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic

@@ -1,4 +1,4 @@
-#include "endoddc/data/scene_randomization.h"
+#include "endoddc/synthetic/scene_randomization.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,11 @@
 #include "endoddc/data/data_error.h"
 #include "endoddc/data/random.h"
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
+// The data floor's types and helpers this file uses.
+using data::DataError;
+using data::Rng;
+using data::mix_seed;
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
@@ -371,4 +375,4 @@ SceneSettings held_out(HeldOutSetting setting, const SceneSettings& base) {
   return s;
 }
 
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic

@@ -10,10 +10,10 @@
 #include <torch/torch.h>
 
 #include "endoddc/data/sample_processing.h"
-#include "endoddc/data/scene_randomization.h"
-#include "endoddc/data/synthetic_colon.h"
+#include "endoddc/synthetic/scene_randomization.h"
+#include "endoddc/synthetic/synthetic_colon.h"
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
 
 /// `frames` frames in sequences of `frames_per_sequence`: sequence q is the scene with seed
 /// mix_seed(seed, q), seen from a camera path (CameraPathOptions, step_mm apart); frame f of it is
@@ -53,12 +53,12 @@ SyntheticColonDatasetOptions with_fixed_settings(SyntheticColonDatasetOptions op
 /// The scene length a path of `frames` frames needs.
 double required_scene_length_mm(const CameraPathOptions& path, int64_t frames, const ColonRenderOptions& render);
 
-class SyntheticColonDataset : public torch::data::datasets::Dataset<SyntheticColonDataset, DepthSample> {
+class SyntheticColonDataset : public torch::data::datasets::Dataset<SyntheticColonDataset, data::DepthSample> {
  public:
   /// Throws DataError for invalid options.
-  explicit SyntheticColonDataset(SyntheticColonDatasetOptions options, SampleProcessing processing = {});
+  explicit SyntheticColonDataset(SyntheticColonDatasetOptions options, data::SampleProcessing processing = {});
 
-  DepthSample get(size_t index) override;
+  data::DepthSample get(size_t index) override;
   torch::optional<size_t> size() const override;
 
   /// The raw rendered frame `index` (what get() processes). Thread-safe.
@@ -75,7 +75,7 @@ class SyntheticColonDataset : public torch::data::datasets::Dataset<SyntheticCol
 
  private:
   SyntheticColonDatasetOptions options_;
-  SampleProcessing processing_;
+  data::SampleProcessing processing_;
   uint64_t epoch_ = 0;
   struct Sequence {
     SceneSettings settings;
@@ -90,4 +90,4 @@ class SyntheticColonDataset : public torch::data::datasets::Dataset<SyntheticCol
   std::shared_ptr<SceneCache> cache_ = std::make_shared<SceneCache>();
 };
 
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic

@@ -22,9 +22,9 @@
 #include <string>
 #include <vector>
 
-#include "endoddc/data/synthetic_colon.h"
+#include "endoddc/synthetic/synthetic_colon.h"
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
 
 /// A closed interval [min, max] of one quantity (min == max: fixed).
 struct ValueRange {
@@ -143,4 +143,4 @@ const char* held_out_name(HeldOutSetting setting);
 /// image size, intrinsics and tube length).
 SceneSettings held_out(HeldOutSetting setting, const SceneSettings& base = {});
 
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic

@@ -1,4 +1,4 @@
-#include "endoddc/data/synthetic_colon.h"
+#include "endoddc/synthetic/synthetic_colon.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,7 +10,14 @@
 #include "noise_field.h"
 #include "vec3.h"
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
+// The data floor's types and helpers this file uses.
+using data::DataError;
+using data::DepthSample;
+using data::Intrinsics;
+using data::Rng;
+using data::c3vd_camera;
+using data::mix_seed;
 namespace {
 
 constexpr double kTwoPi = 2.0 * M_PI;
@@ -1067,4 +1074,4 @@ DepthSample to_depth_sample(const RenderedFrame& frame, std::string id) {
   return s;
 }
 
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic

@@ -1,4 +1,4 @@
-#include "endoddc/data/synthetic_colon_dataset.h"
+#include "endoddc/synthetic/synthetic_colon_dataset.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,12 @@
 #include "endoddc/data/data_error.h"
 #include "endoddc/data/random.h"
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
+// The data floor's types and helpers this file uses.
+using data::DataError;
+using data::DepthSample;
+using data::SampleProcessing;
+using data::mix_seed;
 namespace {
 
 // Scenes kept by the cache; a DataLoader with a shuffling sampler touches many sequences.
@@ -109,4 +114,4 @@ DepthSample SyntheticColonDataset::get(size_t index) {
 
 torch::optional<size_t> SyntheticColonDataset::size() const { return static_cast<size_t>(options_.frames); }
 
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic

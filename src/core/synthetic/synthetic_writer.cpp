@@ -1,4 +1,4 @@
-#include "endoddc/data/synthetic_writer.h"
+#include "endoddc/synthetic/synthetic_writer.h"
 
 #include <chrono>
 #include <cmath>
@@ -18,7 +18,17 @@
 
 namespace fs = std::filesystem;
 
-namespace endoddc::data {
+namespace endoddc::synthetic {
+// The data floor's types and helpers this file uses.
+using data::DataError;
+using data::DepthSample;
+using data::FolderFormat;
+using data::Intrinsics;
+using data::SampleProcessing;
+using data::mix_seed;
+using data::write_folder_frame;
+using data::write_h5_frame;
+using data::write_split_json;
 namespace {
 
 constexpr uint64_t kSequenceStream = 7;
@@ -299,4 +309,4 @@ RenderBenchmark benchmark_renderer(const SynthWriterOptions& o, int64_t frames) 
   return b;
 }
 
-}  // namespace endoddc::data
+}  // namespace endoddc::synthetic
