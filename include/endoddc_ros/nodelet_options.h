@@ -39,7 +39,7 @@ struct OutputOptions {
 
 /// Thresholds of /diagnostics.
 struct DiagnosticsOptions {
-  double warn_latency_ms = 2000.0;   ///< median latency above this: WARN
+  double warn_latency_ms = 2000.0;   ///< median latency of the last 30 frames above this: WARN
   double warn_drop_ratio = 0.5;      ///< share of received frames dropped or rejected above this: WARN
   double warn_residual_mm = 2.0;     ///< median |dense - sparse| at the sparse samples above this: WARN
   double stale_after_s = 5.0;        ///< subscribed but no frame completed for this long: ERROR

@@ -558,8 +558,27 @@ TEST(Evaluator, ReportsHowTheSelfCheckTracksTheTruth) {
   EXPECT_EQ(s.self_check->model_worse_frames, kFrames);
   EXPECT_EQ(s.self_check->truly_worse_frames, kFrames);
   EXPECT_DOUBLE_EQ(s.self_check->verdict_agreement, 1.0);
-  EXPECT_GE(s.self_check->mae_rank_correlation, -1.0);
-  EXPECT_LE(s.self_check->mae_rank_correlation, 1.0);
+  // The reported correlation orders the frames by the self-check's MAE estimate and by the true
+  // MAE of the same frames, Spearman's way (distinct values here, so plain ranks).
+  std::vector<double> estimated, truth;
+  for (const auto& r : s.records) {
+    if (r.method != "model") continue;
+    estimated.push_back(r.self_check.model_mae_mm);
+    truth.push_back(r.metrics.mae);
+  }
+  auto ranks = [](const std::vector<double>& v) {
+    std::vector<double> rank(v.size());
+    for (size_t i = 0; i < v.size(); ++i) {
+      for (size_t j = 0; j < v.size(); ++j) rank[i] += v[j] < v[i] ? 1.0 : 0.0;
+    }
+    return rank;
+  };
+  const auto ra = ranks(estimated), rb = ranks(truth);
+  const double n = static_cast<double>(ra.size());
+  double d2 = 0.0;
+  for (size_t i = 0; i < ra.size(); ++i) d2 += (ra[i] - rb[i]) * (ra[i] - rb[i]);
+  ASSERT_EQ(ra.size(), static_cast<size_t>(kFrames));
+  EXPECT_NEAR(s.self_check->mae_rank_correlation, 1.0 - 6.0 * d2 / (n * (n * n - 1.0)), 1e-12);
   const auto summary = Json::parse(read_text(s.summary_json));
   EXPECT_EQ(summary.at("self_check").at("checked_frames"), kFrames);
   const auto rows = lines_of(read_text(s.frames_csv));

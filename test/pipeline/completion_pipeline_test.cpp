@@ -13,10 +13,11 @@
 #include "endoddc/common/autocast_state.h"
 #include "endoddc/data/random.h"
 #include "endoddc/data/sparse_sampling.h"
-#include "endoddc/synthetic/synthetic_colon.h"
+#include "endoddc/diffusion/noise_schedule.h"
 #include "endoddc/io/config_error.h"
 #include "endoddc/model/model_weights.h"
 #include "endoddc/pipeline/projection.h"
+#include "endoddc/synthetic/synthetic_colon.h"
 #include "pipeline/rendered_frame.h"
 
 namespace endoddc::pipeline {
@@ -348,7 +349,9 @@ TEST(CompletionPipeline, TheSamplingScheduleIsAKnobOverTheSameWeights) {
   EXPECT_EQ(describe_sampling(fast.model_options()), "2 DDIM steps, trailing spacing, whole schedule");
   const auto fast_out = fast.complete(frame.input);
   EXPECT_FALSE(torch::equal(fast_out.depth_mm, stored_out.depth_mm));
-  EXPECT_LT(fast_out.timings.ms(PipelineStage::kDiffusion), 2 * stored_out.timings.ms(PipelineStage::kDiffusion));
+  // The sampler visits the two trailing timesteps instead of the four leading ones.
+  EXPECT_EQ(diffusion::ddim_timesteps(fast.model_options().diffusion), (std::vector<int64_t>{999, 499}));
+  EXPECT_EQ(diffusion::ddim_timesteps(stored.model_options().diffusion), (std::vector<int64_t>{750, 500, 250, 0}));
 
   // At run time: reference, then back to the stored schedule, which reproduces the first output.
   fast.set_sampling(DiffusionSampling{"reference"});
@@ -509,13 +512,12 @@ TEST(CompletionPipeline, Bf16AutocastStaysCloseToFp32InMillimetres) {
   CompletionPipeline fp32(make_model(), network_only);
   auto options = network_only;
   options.precision = "bf16";
+  // Skipped only where autocast itself cannot run bf16; any other error inside the network (a dtype
+  // error in an fp32 island, say) fails the test.
+  const auto obstacle = autocast_obstacle(Precision::kBf16, torch::kCPU);
+  if (!obstacle.empty()) GTEST_SKIP() << "this libtorch's CPU autocast cannot run bf16: " << obstacle;
   CompletionPipeline bf16(make_model(), options);
-  CompletionResult reduced;
-  try {
-    reduced = bf16.complete(frame.input);
-  } catch (const c10::Error& e) {
-    GTEST_SKIP() << "this libtorch's CPU autocast cannot run bf16: " << e.what_without_backtrace();
-  }
+  const auto reduced = bf16.complete(frame.input);
   EXPECT_FALSE(autocast_enabled(false));  // the scope ended with the call
   const auto reference = fp32.complete(frame.input);
   const auto both = reduced.valid & reference.valid;

@@ -11,11 +11,11 @@
 
 #include "endoddc/data/baselines.h"
 #include "endoddc/data/random.h"
-#include "endoddc/synthetic/scene_randomization.h"
 #include "endoddc/data/sensor_range.h"
 #include "endoddc/data/sparse_sampling.h"
-#include "endoddc/synthetic/synthetic_colon.h"
 #include "endoddc/pipeline/completion_pipeline.h"
+#include "endoddc/synthetic/scene_randomization.h"
+#include "endoddc/synthetic/synthetic_colon.h"
 #include "support/tf32_off.h"
 
 namespace endoddc::pipeline {
@@ -237,13 +237,10 @@ void expect_within_tolerance(const PrecisionGap& gap, const std::string& precisi
 }
 
 TEST(ShippedModel, Bf16AddsAtMostAFractionOfAMillimetre) {
-  PrecisionGap gap;
-  try {
-    gap = precision_gap("cpu", "bf16");
-  } catch (const c10::Error& e) {
-    GTEST_SKIP() << "this libtorch's CPU autocast cannot run bf16: " << e.what_without_backtrace();
-  }
-  expect_within_tolerance(gap, "bf16");
+  // Skipped only where autocast itself cannot run bf16, never on an error inside the network.
+  const auto obstacle = pipeline::autocast_obstacle(pipeline::Precision::kBf16, torch::kCPU);
+  if (!obstacle.empty()) GTEST_SKIP() << "this libtorch's CPU autocast cannot run bf16: " << obstacle;
+  expect_within_tolerance(precision_gap("cpu", "bf16"), "bf16");
 }
 
 TEST(ShippedModel, ReducedPrecisionAddsAtMostAFractionOfAMillimetre_CUDA) {

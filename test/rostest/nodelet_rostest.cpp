@@ -26,6 +26,7 @@
 #include <sensor_msgs/point_cloud2_iterator.h>
 #include <tf2_ros/static_transform_broadcaster.h>
 
+#include "endoddc/data/baselines.h"
 #include "endoddc/data/random.h"
 #include "endoddc/data/sparse_sampling.h"
 #include "endoddc/synthetic/synthetic_colon.h"
@@ -201,8 +202,13 @@ TEST(DepthCompletionNodelet, CompletesFramesWithMatchingHeadersAndBoundedError) 
     const auto judged = (f.gt_mm > 0) & (depth_mm > 0);
     ASSERT_GT(judged.sum().item<int64_t>(), kHeight * kWidth / 2);
     const double mae = (depth_mm - f.gt_mm).abs().masked_select(judged).mean().item<double>();
-    std::cout << "frame " << i << ": MAE " << mae << " mm over " << judged.sum().item<int64_t>() << " pixels\n";
-    EXPECT_LT(mae, 1.5);  // nearest fill: about 1.3 mm on such frames; the shipped model about 0.8
+    // The robot's alternative on the same frame and pixels: nearest fill of all its samples (the
+    // nodelet's network sees nine tenths of them, the self-check holds the rest out).
+    const auto nearest = endoddc::data::nearest_fill(f.sparse_mm.unsqueeze(0))[0];
+    const double nearest_mae = (nearest - f.gt_mm).abs().masked_select(judged).mean().item<double>();
+    std::cout << "frame " << i << ": MAE " << mae << " mm (nearest fill " << nearest_mae << " mm) over "
+              << judged.sum().item<int64_t>() << " pixels\n";
+    EXPECT_LT(mae, nearest_mae);
 
     // depth_image_proc's cloud from our depth and camera_info equals ours.
     const auto ours = cloud_xyz(cloud), theirs = cloud_xyz(*harness->dip_cloud_.at(t));

@@ -79,7 +79,9 @@ struct PipelineOptions {
   std::string weights;
   std::string device = "cpu";   ///< cpu | cuda | cuda:N
   std::string precision = "fp32";  ///< fp32 | bf16 | fp16 (autocast, see precision.h)
-  int64_t threads = 0;          ///< intra-op threads; 0 keeps libtorch's default
+  /// Intra-op threads; 0 keeps libtorch's default. Process-wide (libtorch has one pool): of several
+  /// pipelines in one process (nodelets in one manager) the last one built sets it for all.
+  int64_t threads = 0;
   int64_t network_height = 0;   ///< 0 = the model's input_height (its training size)
   int64_t network_width = 0;    ///< 0 = the model's input_width
   FitMode fit = FitMode::kCrop;

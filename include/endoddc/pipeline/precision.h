@@ -22,6 +22,11 @@ const char* to_string(Precision precision);
 torch::ScalarType compute_dtype(Precision precision);
 /// Throws io::ConfigError when autocast cannot run `precision` on `device` (fp16 on the CPU).
 void check_precision_supported(Precision precision, const torch::Device& device);
+/// Why this libtorch's autocast cannot run `precision` on `device`, found by running a
+/// convolution, a linear layer and a matrix product under it once (cached per precision and device
+/// type), or "" when it can. A build whose CPU autocast lacks a kernel says so here, not as a
+/// c10::Error at the first frame.
+std::string autocast_obstacle(Precision precision, const torch::Device& device);
 
 /// RAII: autocast for `device`'s type at `precision` while alive (nothing for kFp32); restores the
 /// previous state. Thread-local, like autocast itself.

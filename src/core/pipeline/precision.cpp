@@ -1,5 +1,9 @@
 #include "endoddc/pipeline/precision.h"
 
+#include <map>
+#include <mutex>
+#include <utility>
+
 #include "endoddc/common/autocast_state.h"
 #include "endoddc/io/config_error.h"
 
@@ -34,6 +38,30 @@ void check_precision_supported(Precision precision, const torch::Device& device)
   if (precision == Precision::kFp16 && device.is_cpu()) {
     throw io::ConfigError("precision fp16 needs a CUDA device: libtorch's CPU autocast runs bf16 only");
   }
+}
+
+std::string autocast_obstacle(Precision precision, const torch::Device& device) {
+  if (precision == Precision::kFp32) return "";
+  if (precision == Precision::kFp16 && device.is_cpu()) return "libtorch's CPU autocast runs bf16 only";
+  static std::mutex mutex;
+  static std::map<std::pair<int, int>, std::string> known;
+  const std::pair<int, int> key{static_cast<int>(precision), static_cast<int>(device.type())};
+  std::lock_guard<std::mutex> lock(mutex);
+  if (const auto found = known.find(key); found != known.end()) return found->second;
+  std::string obstacle;
+  try {
+    torch::NoGradGuard no_grad;
+    const auto options = torch::TensorOptions().device(device);
+    const AutocastScope autocast(precision, device);
+    const auto x = torch::ones({1, 2, 4, 4}, options);
+    const auto y = torch::conv2d(x, torch::ones({2, 2, 3, 3}, options), torch::ones({2}, options), 1, 1);
+    const auto z = torch::linear(y.flatten(1), torch::ones({3, 32}, options));
+    (void)torch::matmul(z, torch::ones({3, 2}, options)).sum().item<float>();
+  } catch (const c10::Error& e) {
+    obstacle = e.what_without_backtrace();
+  }
+  known[key] = obstacle;
+  return obstacle;
 }
 
 AutocastScope::AutocastScope(Precision precision, const torch::Device& device) {

@@ -9,6 +9,7 @@
 #include <pluginlib/class_list_macros.hpp>
 #include <tf2/exceptions.h>
 
+#include "endoddc/eval/latency_stats.h"
 #include "endoddc/io/config_error.h"
 #include "endoddc/pipeline/input_error.h"
 #include "endoddc_ros/cloud_conversions.h"
@@ -19,6 +20,9 @@ namespace endoddc_ros {
 namespace {
 
 constexpr double kWarnThrottleS = 5.0;
+// diagnostics.warn_latency_ms is compared with the median over this many recent frames: one slow
+// frame (a capture, a page fault) is not a high latency.
+constexpr size_t kLatencyWindow = 30;
 
 }  // namespace
 
@@ -285,6 +289,8 @@ void DepthCompletionNodelet::publish(const FrameInput& frame, const endoddc::pip
     counters = counters_;
     last_result_ = result;
     last_latency_ms_ = latency_ms;
+    recent_latency_ms_.push_back(latency_ms);
+    if (recent_latency_ms_.size() > kLatencyWindow) recent_latency_ms_.pop_front();
     last_completed_ = ros::WallTime::now();
     ++rate_window_frames_;
   }
@@ -330,7 +336,9 @@ void DepthCompletionNodelet::produce_diagnostics(diagnostic_updater::DiagnosticS
   status.summary(diagnostic_msgs::DiagnosticStatus::OK, "completing");
   if (!subscribed_) status.summary(diagnostic_msgs::DiagnosticStatus::OK, "idle: no output has a subscriber");
   if (last_result_) {
-    if (last_latency_ms_ > d.warn_latency_ms) status.mergeSummary(diagnostic_msgs::DiagnosticStatus::WARN, "latency high");
+    const double median_ms = endoddc::eval::nearest_rank_percentile({recent_latency_ms_.begin(), recent_latency_ms_.end()}, 50.0);
+    status.add("latency_median_ms", median_ms);
+    if (median_ms > d.warn_latency_ms) status.mergeSummary(diagnostic_msgs::DiagnosticStatus::WARN, "latency high");
     if (last_result_->residual.median_abs_mm > d.warn_residual_mm) {
       status.mergeSummary(diagnostic_msgs::DiagnosticStatus::WARN, "large residual at the sparse samples");
     }

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <atomic>
+#include <deque>
 
 #include <boost/thread/recursive_mutex.hpp>
 #include <memory>
@@ -116,6 +117,7 @@ class DepthCompletionNodelet : public nodelet::Nodelet {
   std::optional<endoddc::pipeline::SelfCheckMonitor> monitor_;
   std::optional<endoddc::pipeline::CompletionResult> last_result_;
   double last_latency_ms_ = 0.0;
+  std::deque<double> recent_latency_ms_;  ///< the last kLatencyWindow frames, for the median
   ros::WallTime last_completed_;
   ros::WallTime rate_window_start_;
   uint64_t rate_window_frames_ = 0;
