@@ -27,6 +27,11 @@ struct DiffusionSampling {
 
   /// Throws io::ConfigError naming the field ("sampling.<field> ...") for a value no model accepts.
   void validate() const;
+
+  bool operator==(const DiffusionSampling& o) const {
+    return preset == o.preset && steps == o.steps && spacing == o.spacing && start_step == o.start_step;
+  }
+  bool operator!=(const DiffusionSampling& o) const { return !(*this == o); }
 };
 
 template <typename V>

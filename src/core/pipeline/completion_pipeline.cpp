@@ -206,7 +206,12 @@ CompletionPipeline::CompletionPipeline(const PipelineOptions& options) : options
     options_.precision = "fp32";
     options_.cuda_graphs = false;
   }
-  device_ = parse_device(options_.device);
+  try {
+    device_ = parse_device(options_.device);
+  } catch (const io::ConfigError& e) {
+    if (options_.device.rfind("cuda", 0) != 0) throw;
+    throw io::ConfigError(std::string(e.what()) + " (allow_cpu_fallback runs on the CPU instead)");
+  }
   precision_ = parse_precision(options_.precision);
   check_precision_supported(precision_, device_);
   if (options_.weights.empty() && options_.model.empty()) {
@@ -261,6 +266,7 @@ void CompletionPipeline::set_sampling(const DiffusionSampling& sampling) {
 
 SamplingStatus CompletionPipeline::request_sampling(const DiffusionSampling& sampling) {
   // Reads only what construction fixed (the stored schedule), never the model the worker runs.
+  check_sampling(stored_diffusion_, sampling);
   auto status = status_for(sampling);
   status.pending = true;
   std::lock_guard<std::mutex> lock(sampling_mutex_);
@@ -276,7 +282,6 @@ SamplingStatus CompletionPipeline::sampling_status() const {
 }
 
 SamplingStatus CompletionPipeline::status_for(const DiffusionSampling& sampling) const {
-  check_sampling(stored_diffusion_, sampling);
   auto in_use = trained_options_;
   in_use.diffusion = resolve_sampling(stored_diffusion_, sampling);
   SamplingStatus status;

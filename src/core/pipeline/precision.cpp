@@ -42,7 +42,11 @@ void check_precision_supported(Precision precision, const torch::Device& device)
 
 std::string autocast_obstacle(Precision precision, const torch::Device& device) {
   if (precision == Precision::kFp32) return "";
-  if (precision == Precision::kFp16 && device.is_cpu()) return "libtorch's CPU autocast runs bf16 only";
+  try {
+    check_precision_supported(precision, device);
+  } catch (const io::ConfigError& e) {
+    return e.what();
+  }
   static std::mutex mutex;
   static std::map<std::pair<int, int>, std::string> known;
   const std::pair<int, int> key{static_cast<int>(precision), static_cast<int>(device.type())};

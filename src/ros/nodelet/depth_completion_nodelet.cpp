@@ -288,7 +288,6 @@ void DepthCompletionNodelet::publish(const FrameInput& frame, const endoddc::pip
     counters_.dropped = slot_.dropped();
     counters = counters_;
     last_result_ = result;
-    last_latency_ms_ = latency_ms;
     recent_latency_ms_.push_back(latency_ms);
     if (recent_latency_ms_.size() > kLatencyWindow) recent_latency_ms_.pop_front();
     last_completed_ = ros::WallTime::now();
@@ -362,7 +361,7 @@ void DepthCompletionNodelet::produce_diagnostics(diagnostic_updater::DiagnosticS
   status.add("diffusion", pipeline_->sampling_status().in_use);
   status.add("cuda_graphs", graph_text_);
   status.add("rate_hz", rate_hz_);
-  status.add("latency_ms", last_latency_ms_);
+  status.add("latency_ms", recent_latency_ms_.empty() ? 0.0 : recent_latency_ms_.back());
   status.add("frames_received", counters_.received);
   status.add("frames_processed", counters_.processed);
   status.add("frames_dropped", slot_.dropped());
@@ -397,10 +396,7 @@ void DepthCompletionNodelet::on_reconfigure(endoddc::EndoddcConfig& config, uint
   if (!config.timestep_spacing.empty()) sampling.spacing = config.timestep_spacing;
   if (config.start_step >= 0) sampling.start_step = config.start_step;
   const auto accepted = pipeline_->sampling_status().sampling;
-  if (sampling.preset == accepted.preset && sampling.steps == accepted.steps && sampling.spacing == accepted.spacing &&
-      sampling.start_step == accepted.start_step) {
-    return;  // another knob changed; a new schedule would only drop a captured graph
-  }
+  if (sampling == accepted) return;  // another knob changed; a new schedule would only drop a captured graph
   try {
     const auto status = pipeline_->request_sampling(sampling);
     if (status.is_trained) {

@@ -116,8 +116,7 @@ class DepthCompletionNodelet : public nodelet::Nodelet {
   std::optional<ros::Time> last_stamp_;
   std::optional<endoddc::pipeline::SelfCheckMonitor> monitor_;
   std::optional<endoddc::pipeline::CompletionResult> last_result_;
-  double last_latency_ms_ = 0.0;
-  std::deque<double> recent_latency_ms_;  ///< the last kLatencyWindow frames, for the median
+  std::deque<double> recent_latency_ms_;  ///< the last kLatencyWindow frames (the newest last), for the median
   ros::WallTime last_completed_;
   ros::WallTime rate_window_start_;
   uint64_t rate_window_frames_ = 0;
