@@ -25,7 +25,7 @@ pipeline:
   cuda_graphs: false   # replay the network as one CUDA graph (CUDA only; the first frame captures it)
   cudnn_benchmark: true  # cuDNN picks its fastest algorithms per shape (CUDA only, process-wide)
   channels_last: []    # stages in NHWC memory format: backbone, gru, diffusion, spn
-  stage_timing: true   # per-stage times in ~stats (a GPU synchronises at every stage boundary)
+  stage_timing: true   # per-stage times in ~stats (on a GPU by CUDA events: no synchronisation)
   allow_cpu_fallback: false  # device cuda without a usable GPU: run fp32 on the CPU (warning) instead of failing
 sparse_input: image    # image (sparse_depth/image_rect) | points (sparse_points, any frame, via tf2)
 sync:

@@ -4,7 +4,8 @@
 # model on the CPU, as launch/replay.launch runs it on a robot), records the outputs, evaluates the
 # recorded depth against the bag's ground truth beside the classical baselines, and prints a report.
 #   scripts/run_demo.sh [--rviz] [--no-build]
-# Exits non-zero when an output is missing or the recorded depth is worse than a baseline.
+# Exits non-zero when an output is missing, fewer than half of the frames were completed and
+# evaluated, or the recorded depth is worse than a baseline.
 # ENDODDC_DEMO_FRAMES (default 60) and ENDODDC_DEMO_RATE (playback rate, default 0.4: 4 frames/s,
 # what the 2-core CPU sustains at 256x320) size the run; it writes to ENDODDC_DEMO_OUT (build/demo).
 set -euo pipefail
@@ -66,10 +67,13 @@ echo "== 3/4 evaluating the recorded depth against the ground truth"
   --quiet | tee "$out/evaluation.txt"
 
 echo "== 4/4 report"
-python3 - "$out" "$replay_ms" <<'PY'
+python3 - "$out" "$replay_ms" "$frames" <<'PY'
 import json, sys
 import rosbag
-out, replay_s = sys.argv[1], float(sys.argv[2]) / 1000.0
+out, replay_s, bag_frames = sys.argv[1], float(sys.argv[2]) / 1000.0, int(sys.argv[3])
+# The gate judges a replay, not a handful of frames: at this rate the nodelet keeps up, so at least
+# half of the bag's frames must have been completed, recorded and evaluated.
+min_frames = max(1, bag_frames // 2)
 counts, total, pipeline, stages, last = {}, [], [], {}, None
 with rosbag.Bag(out + "/outputs.bag") as bag:
     for topic, msg, _ in bag.read_messages():
@@ -106,6 +110,9 @@ for name, b in summary["baselines"].items():
 print("plots: %s/eval/metrics_over_time.png, %s/eval/error_strip.png, panels in %s/eval/panels/" % (out, out, out))
 if missing:
     sys.exit("FAILED: no message on " + ", ".join(missing))
+if summary["frames"] < min_frames:
+    sys.exit("FAILED: %d of the bag's %d frames evaluated, at least %d needed" % (summary["frames"], bag_frames,
+                                                                                 min_frames))
 if worse:
     sys.exit("FAILED: the recorded depth is not better than " + ", ".join(worse))
 PY

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <deque>
 #include <filesystem>
 #include <fstream>
@@ -537,10 +538,9 @@ TEST(EvaluatorOptions, ReadAndWriteThroughTheOneSchema) {
                io::ConfigError);
 }
 
-// The self-check's report: a random network is worse than nearest fill on every frame, the
-// self-check says so, and the truth (GT) agrees; frames.csv carries the per-frame estimates.
-TEST(Evaluator, ReportsHowTheSelfCheckTracksTheTruth) {
-  test::TempDir dir("eval_self_check");
+// The tiny model with the self-check on (random weights from seed 0: a network worse than
+// nearest fill on every frame).
+pipeline::PipelineOptions self_checked_options(pipeline::Fallback fallback = pipeline::Fallback::kNone) {
   torch::manual_seed(0);
   pipeline::PipelineOptions p;
   p.model = "tiny";
@@ -548,7 +548,15 @@ TEST(Evaluator, ReportsHowTheSelfCheckTracksTheTruth) {
   p.network_width = kWidth;
   p.threads = 1;
   p.self_check.enabled = true;
-  pipeline::CompletionPipeline checked(p);
+  p.self_check.fallback = fallback;
+  return p;
+}
+
+// The self-check's report: a random network is worse than nearest fill on every frame, the
+// self-check says so, and the truth (GT) agrees; frames.csv carries the per-frame estimates.
+TEST(Evaluator, ReportsHowTheSelfCheckTracksTheTruth) {
+  test::TempDir dir("eval_self_check");
+  pipeline::CompletionPipeline checked(self_checked_options());
   auto o = options_with({"nearest"});
   o.out_dir = dir.path();
   auto source = synthetic_source();
@@ -564,7 +572,8 @@ TEST(Evaluator, ReportsHowTheSelfCheckTracksTheTruth) {
   for (const auto& r : s.records) {
     if (r.method != "model") continue;
     estimated.push_back(r.self_check.model_mae_mm);
-    truth.push_back(r.metrics.mae);
+    truth.push_back(r.network_metrics.mae);
+    EXPECT_DOUBLE_EQ(r.network_metrics.mae, r.metrics.mae);  // no fallback: the network's depth is published
   }
   auto ranks = [](const std::vector<double>& v) {
     std::vector<double> rank(v.size());
@@ -585,10 +594,92 @@ TEST(Evaluator, ReportsHowTheSelfCheckTracksTheTruth) {
   ASSERT_EQ(rows.size(), 1 + 2 * kFrames);
   EXPECT_NE(rows[0].find("self_check_model_mae_mm"), std::string::npos);
   EXPECT_EQ(rows[1].find(",,,"), std::string::npos);                     // the model's row: estimates
-  EXPECT_EQ(rows[2].substr(rows[2].size() - 3), ",,,");                 // a baseline's: none
-  // Without the self-check the summary says so.
+  EXPECT_EQ(rows[2].substr(rows[2].size() - 4), ",,,,");                // a baseline's: none
+  // Without the self-check the summary says so; the baselines then get every sample, so nearest
+  // fill differs from the checked run's, which got the samples the network got.
   auto plain_source = synthetic_source();
-  EXPECT_FALSE(Evaluator(tiny_pipeline(), options_with({"nearest"})).run(*plain_source).self_check.has_value());
+  const auto plain = Evaluator(tiny_pipeline(), options_with({"nearest"})).run(*plain_source);
+  EXPECT_FALSE(plain.self_check.has_value());
+  for (size_t i = 0; i < s.records.size(); ++i) {
+    if (s.records[i].method != "nearest") continue;
+    EXPECT_NE(s.records[i].metrics.mae, plain.records[i].metrics.mae) << i;
+  }
+}
+
+// With the nearest fallback the published depth is nearest fill on the frames the network loses,
+// but the truth is still asked of the network's own depth: every frame truly worse, as the verdict
+// says, and the records keep both errors.
+TEST(Evaluator, TheSelfCheckTruthJudgesTheNetworkAlsoWhereTheFallbackReplacedIt) {
+  pipeline::CompletionPipeline guarded(self_checked_options(pipeline::Fallback::kNearest));
+  auto source = synthetic_source();
+  const auto s = Evaluator(guarded, options_with({"nearest"})).run(*source);
+  ASSERT_TRUE(s.self_check.has_value());
+  EXPECT_EQ(s.self_check->fallback_frames, kFrames);
+  EXPECT_EQ(s.self_check->model_worse_frames, kFrames);
+  EXPECT_EQ(s.self_check->truly_worse_frames, kFrames);
+  EXPECT_DOUBLE_EQ(s.self_check->verdict_agreement, 1.0);
+  int64_t models = 0;
+  for (const auto& r : s.records) {
+    if (r.method != "model") continue;
+    ++models;
+    ASSERT_TRUE(r.self_check.fallback_used);
+    // The truth's two sides: the network's own depth above nearest fill from the samples it got (the
+    // baseline's), and the published fill, from every sample, below it.
+    const auto nearest = std::find_if(s.records.begin(), s.records.end(), [&](const FrameRecord& q) {
+      return q.index == r.index && q.method == "nearest";
+    });
+    ASSERT_NE(nearest, s.records.end());
+    EXPECT_GT(r.network_metrics.mae, nearest->metrics.mae);
+    EXPECT_LT(r.metrics.mae, nearest->metrics.mae);
+  }
+  EXPECT_EQ(models, kFrames);
+}
+
+// A frame source whose frames carry a recorded completion: the ground truth plus 1 mm.
+class RecordedSource : public FrameSource {
+ public:
+  RecordedSource() : inner_(synthetic_source()) {}
+  std::optional<EvalFrame> next() override {
+    auto frame = inner_->next();
+    if (frame) frame->recorded_depth_mm = torch::where(frame->gt_depth_mm > 0, frame->gt_depth_mm + 1.0f,
+                                                       torch::zeros_like(frame->gt_depth_mm));
+    return frame;
+  }
+  std::string describe() const override { return "recorded synthetic"; }
+  std::string recorded_name() const override { return "recorded test"; }
+
+ private:
+  std::unique_ptr<FrameSource> inner_;
+};
+
+// A recording was completed from the source's own samples, all but the self-check's held-out ones
+// where the node ran it: the baselines get exactly those samples, and the evaluator's own
+// sampling (--points) is refused.
+TEST(Evaluator, ARecordingsBaselinesGetTheSamplesItWasCompletedFrom) {
+  const auto p = self_checked_options();  // the self-check on, as the nodelet's configuration has it
+  pipeline::CompletionPipeline checked(p);
+  {
+    RecordedSource source;
+    EXPECT_THROW(Evaluator(checked, options_with({"nearest"}, 200)).run(source), EvalError);
+  }
+  RecordedSource source;
+  const auto s = Evaluator(checked, options_with({"nearest"}, 0)).run(source);
+  EXPECT_FALSE(s.self_check.has_value());  // a recording has no verdicts to judge
+  auto frames = synthetic_source();
+  int64_t compared = 0;
+  for (const auto& r : s.records) {
+    if (r.method != "nearest") continue;
+    const auto frame = frames->next();
+    ASSERT_TRUE(frame.has_value());
+    const auto sparse = frame->input.sparse_depth_mm.unsqueeze(0);
+    const auto split = pipeline::split_for_self_check(sparse, p.self_check);
+    ASSERT_GT(split.held_count, 0);
+    const auto expected = compute_depth_metrics(data::nearest_fill(split.kept_mm)[0], frame->gt_depth_mm);
+    EXPECT_NEAR(r.metrics.mae, expected.mae, 1e-9);
+    EXPECT_NE(r.metrics.mae, compute_depth_metrics(data::nearest_fill(sparse)[0], frame->gt_depth_mm).mae);
+    ++compared;
+  }
+  EXPECT_EQ(compared, kFrames);
 }
 
 }  // namespace

@@ -54,6 +54,41 @@ TEST(SelfCheckSplit, HoldsOutASpatiallyUniformShareAndKeepsTheRest) {
   EXPECT_EQ(split_for_self_check(torch::zeros({1, 8, 8}), 0.1, 1).held_count, 0);
 }
 
+// A ToF grid measures the same pixels on every frame; its depths differ from frame to frame, and
+// so does the held-out set, while a repeated frame repeats its split (a replay reproduces it).
+TEST(SelfCheckSplit, AFixedPatternGivesADifferentHeldOutSetOnEveryFrame) {
+  auto grid = torch::zeros({1, 120, 160});
+  auto frame = [&](float offset_mm) {
+    auto sparse = grid.clone();
+    sparse.slice(1, 2, 120, 6).slice(2, 2, 160, 6).fill_(40.0f + offset_mm);  // 20 x 27 points
+    return sparse;
+  };
+  const auto first = split_for_self_check(frame(0.0f), 0.1, 7);
+  ASSERT_GE(first.held_count, 20);
+  EXPECT_TRUE(torch::equal(split_for_self_check(frame(0.0f), 0.1, 7).held, first.held));
+  auto ever_held = first.held.clone();
+  int64_t differing = 0;
+  for (int k = 1; k <= 20; ++k) {
+    const auto next = split_for_self_check(frame(0.01f * k), 0.1, 7);
+    EXPECT_EQ(next.held_count, first.held_count);  // one per cell, whatever the depths
+    differing += torch::equal(next.held, first.held) ? 0 : 1;
+    ever_held |= next.held;
+  }
+  EXPECT_EQ(differing, 20);
+  // Over the sequence most grid points have been checked (each cell holds about ten).
+  EXPECT_GT(ever_held.sum().item<int64_t>(), 20 * 27 / 2);
+  // Below min_held_out, or disabled, the options' split keeps every sample.
+  SelfCheckOptions options;
+  options.enabled = true;
+  options.seed = 7;
+  options.min_held_out = first.held_count + 1;
+  const auto none = split_for_self_check(frame(0.0f), options);
+  EXPECT_EQ(none.held_count, 0);
+  EXPECT_TRUE(torch::equal(none.kept_mm, frame(0.0f)));
+  options.min_held_out = 5;
+  EXPECT_TRUE(torch::equal(split_for_self_check(frame(0.0f), options).held, first.held));
+}
+
 TEST(SelfCheckMonitor, WarnsAfterFramesInARowOfAWorseNetwork) {
   SelfCheckMonitor monitor(3);
   SelfCheckResult worse;
@@ -122,10 +157,17 @@ TEST(SelfCheck, ABrokenNetworkTripsTheWarningAndTheFallback) {
   torch::manual_seed(1);
   CompletionPipeline pipeline(options);
   SelfCheckMonitor monitor(options.self_check.warn_after_frames);
+  CompletionResult first;
   for (int64_t f = 0; f < 3; ++f) {
     const auto frame = rendered_frame(5, f);
     const auto result = pipeline.complete(frame.input);
+    if (f == 0) first = result;
     ASSERT_TRUE(result.self_check.checked);
+    // The held-out samples are reported, and without a fallback the network's depth is published.
+    ASSERT_TRUE(result.held_out.defined());
+    EXPECT_EQ(result.held_out.sum().item<int64_t>(), 500 - result.sparse_used);
+    EXPECT_TRUE((result.held_out & ~(frame.sparse[0] > 0)).sum().item<int64_t>() == 0);
+    EXPECT_TRUE(torch::equal(result.network_depth_mm, result.depth_mm));
     EXPECT_GE(result.self_check.held_out, 30);
     EXPECT_TRUE(result.self_check.model_worse) << result.self_check.model_mae_mm << " vs "
                                                 << result.self_check.nearest_mae_mm;
@@ -143,6 +185,10 @@ TEST(SelfCheck, ABrokenNetworkTripsTheWarningAndTheFallback) {
   const auto frame = rendered_frame(5, 0);
   const auto result = guarded.complete(frame.input);
   ASSERT_TRUE(result.self_check.fallback_used);
+  // The network's own depth stays in the result: the same as the unguarded pipeline's.
+  EXPECT_TRUE(torch::equal(result.network_depth_mm, first.depth_mm));
+  EXPECT_TRUE(torch::equal(result.network_valid, first.valid));
+  EXPECT_FALSE(torch::equal(result.depth_mm, result.network_depth_mm));
   const auto nearest = data::nearest_fill(frame.sparse)[0];
   EXPECT_TRUE(torch::allclose(result.depth_mm.masked_select(result.valid), nearest.masked_select(result.valid)));
   EXPECT_GT(result.valid.sum().item<int64_t>(), 128 * 160 * 9 / 10);

@@ -163,7 +163,8 @@ void visit(V& v, EvaluatorOptions& o) {
 /// delta3 (< 1.25³), delta1_02, delta1_05, delta1_10.
 const std::array<const char*, 11>& metric_keys();
 /// index, id, method, the metric keys, coverage, latency_ms, sparse_count, and the self-check's
-/// self_check_model_mae_mm, self_check_nearest_mae_mm, fallback (empty unless checked; model rows).
+/// self_check_model_mae_mm, self_check_nearest_mae_mm, fallback, network_mae_mm (the network's own
+/// MAE against GT, also on frames the fallback replaced; empty unless checked; model rows).
 const std::vector<std::string>& frames_csv_columns();
 
 /// One method on one frame.
@@ -177,11 +178,16 @@ struct FrameRecord {
   int64_t sparse_count = 0; ///< valid sparse samples the pipeline used
   pipeline::SelfCheckResult self_check;  ///< the model's row: the pipeline's verdict on the frame
   double stamp_s = 0.0;     ///< EvalFrame::stamp_s (the plots' time axis)
+  /// The network's own depth against GT: = metrics, except on a model row whose published depth is
+  /// the self-check's fallback.
+  DepthMetrics network_metrics;
 };
 
 /// How well the pipeline's self-check (held-out samples) tracked the truth (ground truth) over a
-/// run; only when the pipeline ran it. The truth of "worse than nearest fill" is the model's RMSE
-/// against GT above the "nearest" baseline's on the same frame (that baseline must be evaluated).
+/// run; only when the pipeline ran it. The truth of "worse than nearest fill" is the verdict's
+/// question asked of GT in the verdict's metric: the network's own MAE (FrameRecord::
+/// network_metrics, so a frame the fallback replaced is judged too) above the "nearest" baseline's
+/// on the same frame, both from the samples the network got (that baseline must be evaluated).
 struct SelfCheckSummary {
   int64_t checked_frames = 0;
   int64_t model_worse_frames = 0;   ///< frames the self-check found the model worse than nearest fill

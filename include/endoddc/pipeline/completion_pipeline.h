@@ -65,6 +65,14 @@ struct CompletionResult {
   torch::Tensor sparse_depth_mm;
   int64_t sparse_count = 0;  ///< valid sparse samples in the frame (after projection of points)
   int64_t sparse_used = 0;   ///< of them given to the network (all but the self-check's held-out ones)
+  /// [H,W] bool CPU: the samples the self-check held out; undefined when none was (so the samples
+  /// the network got are sparse_depth_mm where this is false).
+  torch::Tensor held_out;
+  /// The network's own completion ([H,W] float32 mm, 0 where invalid, and its validity): the same
+  /// tensors as depth_mm and valid unless the self-check's fallback replaced them, so a report can
+  /// judge the network on the frames it was replaced.
+  torch::Tensor network_depth_mm;
+  torch::Tensor network_valid;
   SparseResidual residual;   ///< at the samples the network was given (all but the held-out ones)
   SelfCheckResult self_check;
   PipelineTimings timings;
@@ -102,8 +110,9 @@ struct PipelineOptions {
   /// Network stages run in channels-last (NHWC) memory format: any of backbone, gru, diffusion, spn
   /// (memory_format.h). Models the pipeline loads itself only.
   std::vector<std::string> channels_last;
-  /// Time every stage (on a GPU this synchronises at each stage boundary, which costs throughput);
-  /// false: only the total, pre- and post-processing. A graph replay has no network stages.
+  /// Time every stage (on a GPU with CUDA events, which never stall the queue: stage_timer.h);
+  /// false: only the total and the host's pre- and post-processing by the host clock (on a GPU the
+  /// post-processing then includes the wait for the network). A graph replay has no network stages.
   bool stage_timing = true;
   /// `device: cuda` on a machine without a usable CUDA device: run on the CPU (in fp32, without
   /// CUDA graphs) instead of failing; cpu_fallback() says so. Models the pipeline loads itself only.

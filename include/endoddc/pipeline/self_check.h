@@ -8,9 +8,15 @@
 //
 // The held-out samples are spatially uniform: the image is tiled into square cells of about
 // H*W / (fraction * N) pixels (so a uniform cloud puts about one sample of every 1/fraction in
-// each), and each occupied cell gives up one sample, chosen by a hash of the seed and the pixel.
-// The choice is a function of the sample positions and the seed only (the same frame, the same
-// split), and clustered samples (stereo) are not held out in proportion to their density.
+// each), and each occupied cell gives up one sample, chosen by a hash of the seed, the frame and
+// the pixel. The frame enters through a hash of its samples (positions and depths), so the choice
+// is a function of the frame and the seed alone (the same frame, the same split: a replay or an
+// evaluation of a recording reproduces it), yet a fixed-pattern sensor (a ToF grid) gives a
+// different cell member to the check on every frame whose depths differ, and over a sequence every
+// sample is checked. Clustered samples (stereo) are not held out in proportion to their density.
+//
+// The verdict compares mean absolute errors at the held-out samples: with a handful of them MAE
+// is the steadier estimate, and it is the metric the evaluator's truth uses (eval/evaluator.h).
 //
 // Cost: the published depth is completed from the kept samples only (about 1 - fraction of them).
 #pragma once
@@ -65,6 +71,9 @@ struct SelfCheckSplit {
 /// Splits sparse depth [1,H,W] (mm, > kValidDepthThresholdMm = a sample) as described above.
 /// With fewer than two samples nothing is held out.
 SelfCheckSplit split_for_self_check(const torch::Tensor& sparse_mm, double holdout_fraction, uint64_t seed);
+/// The split CompletionPipeline makes with these options: none (every sample kept, held_count 0)
+/// when the check is disabled or would hold out fewer than min_held_out samples.
+SelfCheckSplit split_for_self_check(const torch::Tensor& sparse_mm, const SelfCheckOptions& options);
 
 /// One frame's verdict (CompletionResult::self_check).
 struct SelfCheckResult {
@@ -74,7 +83,7 @@ struct SelfCheckResult {
   double model_rmse_mm = 0.0;
   double nearest_mae_mm = 0.0;   ///< nearest fill from the kept samples vs the held-out samples
   double nearest_rmse_mm = 0.0;
-  bool model_worse = false;      ///< model_mae_mm > nearest_mae_mm
+  bool model_worse = false;      ///< model_mae_mm > nearest_mae_mm (the verdict)
   bool fallback_used = false;    ///< the published depth is the fallback's, not the network's
 };
 

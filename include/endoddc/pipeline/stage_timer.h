@@ -5,6 +5,7 @@
 #include <array>
 #include <chrono>
 #include <cstddef>
+#include <memory>
 
 #include <torch/torch.h>
 
@@ -27,23 +28,30 @@ struct PipelineTimings {
   double ms(PipelineStage stage) const { return stage_ms[static_cast<std::size_t>(stage)]; }
 };
 
-/// Wall-clock stage timer. On a CUDA device it synchronises the device at every boundary so the
-/// times belong to the stage that queued the work (this costs a little throughput on a GPU; it is
-/// what the figures of endoddc_bench and the evaluator mean by a stage's latency).
+/// Stage timer of one completion that never stalls the device's queue. On the CPU: the wall clock
+/// between begin and end. On a CUDA device: a timing event recorded on the current stream at every
+/// boundary, so a stage's time is the device timeline between its boundaries (where the device is
+/// idle that is the host's time, where it is busy the device's), and nothing waits for the device
+/// until milliseconds() reads the events, which the pipeline does after its result has reached the
+/// host anyway. Disabled (PipelineOptions::stage_timing false): the network's stages are not
+/// timed and the pipeline's host stages by the host clock alone, with no event at all.
 class DeviceStageTimer : public model::StageObserver {
  public:
-  explicit DeviceStageTimer(torch::Device device);
+  DeviceStageTimer(torch::Device device, bool enabled);
+  ~DeviceStageTimer() override;
+  DeviceStageTimer(const DeviceStageTimer&) = delete;
+  DeviceStageTimer& operator=(const DeviceStageTimer&) = delete;
   void begin(model::Stage stage) override;
   void end(model::Stage stage) override;
   void begin(PipelineStage stage);
   void end(PipelineStage stage);
-  /// Milliseconds accumulated per stage since the last reset().
-  const std::array<double, kPipelineStageCount>& milliseconds() const { return ms_; }
-  void reset();
+  /// Milliseconds accumulated per stage (on a CUDA device it waits for the last recorded event).
+  std::array<double, kPipelineStageCount> milliseconds();
 
  private:
-  void synchronize() const;
-  torch::Device device_;
+  struct DeviceEvents;  // CUDA events; only in a CUDA build
+  bool enabled_;
+  std::unique_ptr<DeviceEvents> events_;  // null: the host clock
   std::array<double, kPipelineStageCount> ms_{};
   std::array<std::chrono::steady_clock::time_point, kPipelineStageCount> started_{};
 };

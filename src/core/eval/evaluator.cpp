@@ -104,7 +104,7 @@ std::string shape_text(const torch::Tensor& t) {
 // A recorded completion as the pipeline would have returned it: valid where positive and finite,
 // the whole frame supported, no timings. Returns why it cannot be used, if so.
 std::optional<std::string> recorded_completion(const EvalFrame& frame, const pipeline::CompletionInput& input,
-                                               const torch::Tensor& sparse_hw, const torch::Tensor& gt,
+                                               const torch::Tensor& gt, const pipeline::SelfCheckOptions& check,
                                                pipeline::CompletionResult& out) {
   const auto depth = frame.recorded_depth_mm.to(torch::kCPU, torch::kFloat32);
   if (depth.dim() != 2 || depth.sizes() != gt.sizes()) {
@@ -113,9 +113,16 @@ std::optional<std::string> recorded_completion(const EvalFrame& frame, const pip
   out.valid = torch::isfinite(depth) & (depth > kValidDepthThresholdMm);
   out.depth_mm = torch::where(out.valid, depth, torch::zeros_like(depth));
   out.supported = torch::ones_like(out.valid);
+  out.network_depth_mm = out.depth_mm;
+  out.network_valid = out.valid;
   out.K = input.K;
-  out.sparse_count = (sparse_hw > kValidDepthThresholdMm).sum().item<int64_t>();
-  out.sparse_used = out.sparse_count;
+  out.sparse_depth_mm = sparse_image(input, gt.size(0), gt.size(1));
+  out.sparse_count = (out.sparse_depth_mm > kValidDepthThresholdMm).sum().item<int64_t>();
+  // The node completed from the samples its self-check kept; the split is a function of the frame
+  // and the options, so the same configuration reproduces it here.
+  const auto split = pipeline::split_for_self_check(out.sparse_depth_mm.unsqueeze(0), check);
+  if (split.held_count > 0) out.held_out = split.held[0];
+  out.sparse_used = out.sparse_count - split.held_count;
   return std::nullopt;
 }
 
@@ -324,7 +331,7 @@ const std::vector<std::string>& frames_csv_columns() {
     std::vector<std::string> c{"index", "id", "method"};
     for (const char* k : metric_keys()) c.emplace_back(k);
     c.insert(c.end(), {"coverage", "latency_ms", "sparse_count", "self_check_model_mae_mm",
-                       "self_check_nearest_mae_mm", "fallback"});
+                       "self_check_nearest_mae_mm", "fallback", "network_mae_mm"});
     return c;
   }();
   return kColumns;
@@ -377,8 +384,9 @@ void write_frames_csv(const std::string& path, const EvalSummary& summary) {
     for (double v : r.metrics.as_array()) text += "," + number(v);
     text += "," + number(r.coverage) + "," + number(r.latency_ms) + "," + std::to_string(r.sparse_count);
     const auto& c = r.self_check;
-    text += c.checked ? "," + number(c.model_mae_mm) + "," + number(c.nearest_mae_mm) + "," + (c.fallback_used ? "1" : "0")
-                      : std::string(",,,");
+    text += c.checked ? "," + number(c.model_mae_mm) + "," + number(c.nearest_mae_mm) + "," +
+                            (c.fallback_used ? "1" : "0") + "," + number(r.network_metrics.mae)
+                      : std::string(",,,,");
     text += "\n";
   }
   write_text_file(path, text);
@@ -392,9 +400,9 @@ namespace {
 SelfCheckSummary summarize_self_check(const std::vector<FrameRecord>& records, const std::vector<std::string>& baselines) {
   SelfCheckSummary summary;
   const bool has_nearest = std::find(baselines.begin(), baselines.end(), "nearest") != baselines.end();
-  std::map<int64_t, double> nearest_rmse;  // by frame index
+  std::map<int64_t, double> nearest_mae;  // by frame index
   for (const auto& r : records) {
-    if (r.method == "nearest") nearest_rmse[r.index] = r.metrics.rmse;
+    if (r.method == "nearest") nearest_mae[r.index] = r.metrics.mae;
   }
   std::vector<double> estimated, truth;
   int64_t agree = 0, truly_worse = 0;
@@ -403,11 +411,12 @@ SelfCheckSummary summarize_self_check(const std::vector<FrameRecord>& records, c
     ++summary.checked_frames;
     if (r.self_check.model_worse) ++summary.model_worse_frames;
     if (r.self_check.fallback_used) ++summary.fallback_frames;
+    // The network's own depth, also where the fallback published nearest fill instead, in the
+    // verdict's metric; nearest fill from the same samples the network got.
     estimated.push_back(r.self_check.model_mae_mm);
-    truth.push_back(r.metrics.mae);
+    truth.push_back(r.network_metrics.mae);
     if (has_nearest) {
-      // With the fallback the published depth is nearest fill; the truth asked is the network's.
-      const bool worse = r.metrics.rmse > nearest_rmse.at(r.index);
+      const bool worse = r.network_metrics.mae > nearest_mae.at(r.index);
       truly_worse += worse ? 1 : 0;
       agree += worse == r.self_check.model_worse ? 1 : 0;
     }
@@ -503,18 +512,20 @@ std::optional<std::string> score_frame(pipeline::CompletionPipeline& pipeline, c
   if (gt_count == 0) return std::string("no valid ground-truth pixel");
   out.input = evaluated_input(o, frame, index, gt, gt_valid);
   if (frame.recorded_depth_mm.defined()) {
-    out.sparse_hw = sparse_image(out.input, gt.size(0), gt.size(1));
-    if (auto problem = recorded_completion(frame, out.input, out.sparse_hw, gt, out.completion)) return problem;
+    if (auto problem = recorded_completion(frame, out.input, gt, pipeline.options().self_check, out.completion)) {
+      return problem;
+    }
   } else {
     try {
       out.completion = pipeline.complete(out.input);
     } catch (const pipeline::InputError& e) {
       return std::string(e.what());
     }
-    // The samples as the pipeline read them (points projected once, there).
-    out.sparse_hw = out.completion.sparse_depth_mm;
   }
   const auto& c = out.completion;
+  // The baselines get the samples the network got (points projected once, by the pipeline): all
+  // of them but the self-check's held-out ones.
+  out.sparse_hw = c.held_out.defined() ? c.sparse_depth_mm.masked_fill(c.held_out, 0.0f) : c.sparse_depth_mm;
   // Every method is judged on the valid GT the network sees (a crop's cut-off is nobody's
   // error); where the completion is invalid (out of its depth range) its depth is 0 and counts
   // as wrong, so a model cannot improve its figures by refusing pixels.
@@ -528,15 +539,20 @@ std::optional<std::string> score_frame(pipeline::CompletionPipeline& pipeline, c
   const auto gt_eval = torch::where(out.eval_mask, gt, torch::zeros_like(gt));
   out.coverage = (out.eval_mask & c.valid.to(torch::kCPU, torch::kBool)).sum().item<double>() /
                  static_cast<double>(eval_count);
-  out.records.push_back({index, frame.id, kModelMethod,
-                         compute_depth_metrics(c.depth_mm.to(torch::kCPU, torch::kFloat32), gt_eval), out.coverage,
-                         c.timings.total_ms, c.sparse_count, c.self_check, frame.stamp_s});
+  FrameRecord model{index, frame.id, kModelMethod,
+                     compute_depth_metrics(c.depth_mm.to(torch::kCPU, torch::kFloat32), gt_eval), out.coverage,
+                     c.timings.total_ms, c.sparse_count, c.self_check, frame.stamp_s, {}};
+  model.network_metrics = c.self_check.fallback_used
+                              ? compute_depth_metrics(c.network_depth_mm.to(torch::kCPU, torch::kFloat32), gt_eval)
+                              : model.metrics;
+  out.records.push_back(std::move(model));
   for (const auto& name : o.baselines) {
     const auto started = Clock::now();
     auto dense = run_baseline(name, out.sparse_hw.unsqueeze(0))[0];
     const double ms = elapsed_ms(started);
-    out.records.push_back({index, frame.id, name, compute_depth_metrics(dense, gt_eval), out.coverage, ms,
-                           c.sparse_count, {}, frame.stamp_s});
+    auto metrics = compute_depth_metrics(dense, gt_eval);
+    out.records.push_back({index, frame.id, name, metrics, out.coverage, ms, c.sparse_count, {}, frame.stamp_s,
+                           metrics});
     out.baseline_depth.push_back(std::move(dense));
   }
   return std::nullopt;
@@ -634,6 +650,12 @@ EvalSummary Evaluator::run(FrameSource& source) {
   s.model = pipeline_.model_name();
   s.sampling = pipeline::describe_sampling(pipeline_.model_options());
   if (!source.recorded_name().empty()) {
+    // The recording was completed from the source's own samples; the evaluator's would not match.
+    if (o.points > 0) {
+      throw EvalError("a recorded completion (" + source.recorded_name() +
+                      ") is judged on the samples it was made from; evaluator option 'points' must be 0, got " +
+                      std::to_string(o.points));
+    }
     s.model = source.recorded_name();
     s.sampling = "as recorded";
   }
@@ -674,7 +696,9 @@ EvalSummary Evaluator::run(FrameSource& source) {
   totals.finish(s, o.baselines);
   s.peak_host_memory_mb = pipeline::peak_host_memory_mb();
   s.peak_device_memory_mb = pipeline::device_peak_memory_mb(pipeline_.device());
-  if (pipeline_.options().self_check.enabled) s.self_check = summarize_self_check(s.records, o.baselines);
+  if (pipeline_.options().self_check.enabled && source.recorded_name().empty()) {
+    s.self_check = summarize_self_check(s.records, o.baselines);
+  }
   if (files) images.write_report(s);
   return s;
 }

@@ -354,7 +354,7 @@ torch::Tensor CompletionPipeline::run_network(const torch::Tensor& rgb, const to
 CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
   apply_requested_sampling();  // checked when it was asked for
   const auto started = std::chrono::steady_clock::now();
-  DeviceStageTimer timer(device_);
+  DeviceStageTimer timer(device_, options_.stage_timing);
   CompletionResult result;
   result.K = input.K;
 
@@ -368,12 +368,9 @@ CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
   if (result.sparse_count == 0) throw InputError("no sparse depth sample in the frame");
   // The samples the network gets: all, or all but the self-check's held-out ones.
   const auto& check = options_.self_check;
-  SelfCheckSplit split;
-  if (check.enabled) {
-    split = split_for_self_check(sparse_mm, check.holdout_fraction, check.seed);
-    if (split.held_count < check.min_held_out) split = {};
-  }
+  const auto split = split_for_self_check(sparse_mm, check);
   const auto given_mm = split.held_count > 0 ? split.kept_mm : sparse_mm;
+  if (split.held_count > 0) result.held_out = split.held[0];
   const auto given_valid = given_mm > kValidDepthThresholdMm;  // [1,H,W]
   result.sparse_used = result.sparse_count - split.held_count;
 
@@ -406,6 +403,11 @@ CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
   const auto in_range =
       torch::isfinite(depth_mm) & (depth_mm >= options_.min_depth_mm) & (depth_mm <= options_.max_depth_mm);
   auto valid = restored.valid & in_range;  // [1,H,W]
+  auto masked = [](const torch::Tensor& depth, const torch::Tensor& mask) {
+    return torch::where(mask, depth, torch::zeros_like(depth))[0].contiguous();
+  };
+  result.network_depth_mm = masked(depth_mm, valid);
+  result.network_valid = valid[0].contiguous();
   if (split.held_count > 0) {
     result.self_check = run_self_check(split, sparse_mm, depth_mm, restored.valid, check.min_held_out);
     if (result.self_check.model_worse && check.fallback == Fallback::kNearest) {
@@ -414,8 +416,8 @@ CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
       result.self_check.fallback_used = true;
     }
   }
-  result.depth_mm = torch::where(valid, depth_mm, torch::zeros_like(depth_mm))[0].contiguous();
-  result.valid = valid[0].contiguous();
+  result.depth_mm = result.self_check.fallback_used ? masked(depth_mm, valid) : result.network_depth_mm;
+  result.valid = result.self_check.fallback_used ? valid[0].contiguous() : result.network_valid;
   result.supported = restored.valid[0].contiguous();
 
   // The network's own agreement with its samples (the correction would hide it): a health figure.

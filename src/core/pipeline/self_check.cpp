@@ -1,6 +1,7 @@
 #include "endoddc/pipeline/self_check.h"
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <unordered_map>
 
@@ -34,15 +35,25 @@ SelfCheckSplit split_for_self_check(const torch::Tensor& sparse_mm, double holdo
   const auto samples = (depth[0] > kValidDepthThresholdMm).nonzero();  // [N,2] (y, x)
   const int64_t count = samples.size(0);
   if (count >= 2) {
+    const auto yx = samples.accessor<int64_t, 2>();
+    const auto depth_data = depth.accessor<float, 3>();
+    // The frame's own key: its sample positions and depths.
+    uint64_t frame_key = seed;
+    for (int64_t i = 0; i < count; ++i) {
+      const int64_t y = yx[i][0], x = yx[i][1];
+      uint32_t bits = 0;
+      const float value = depth_data[0][y][x];
+      std::memcpy(&bits, &value, sizeof bits);
+      frame_key = data::mix_seed(frame_key ^ bits, static_cast<uint64_t>(y * width + x));
+    }
     const double wanted = std::max(1.0, holdout_fraction * static_cast<double>(count));
     const auto cell = std::max<int64_t>(1, static_cast<int64_t>(std::sqrt(static_cast<double>(height * width) / wanted)));
     const int64_t columns = (width + cell - 1) / cell;
     // Per cell, the sample with the smallest hash of (seed, pixel).
     std::unordered_map<int64_t, std::pair<uint64_t, int64_t>> chosen;
-    const auto yx = samples.accessor<int64_t, 2>();
     for (int64_t i = 0; i < count; ++i) {
       const int64_t y = yx[i][0], x = yx[i][1];
-      const uint64_t priority = data::mix_seed(seed, static_cast<uint64_t>(y * width + x));
+      const uint64_t priority = data::mix_seed(frame_key, static_cast<uint64_t>(y * width + x));
       const int64_t key = (y / cell) * columns + x / cell;
       const auto it = chosen.find(key);
       if (it == chosen.end() || priority < it->second.first) chosen[key] = {priority, y * width + x};
@@ -56,6 +67,17 @@ SelfCheckSplit split_for_self_check(const torch::Tensor& sparse_mm, double holdo
   }
   split.kept_mm = depth.masked_fill(split.held, 0.0f);
   return split;
+}
+
+SelfCheckSplit split_for_self_check(const torch::Tensor& sparse_mm, const SelfCheckOptions& options) {
+  if (options.enabled) {
+    auto split = split_for_self_check(sparse_mm, options.holdout_fraction, options.seed);
+    if (split.held_count >= options.min_held_out) return split;
+  }
+  SelfCheckSplit none;
+  none.kept_mm = sparse_mm.to(torch::kCPU, torch::kFloat).contiguous();
+  none.held = torch::zeros_like(none.kept_mm, torch::kBool);
+  return none;
 }
 
 void SelfCheckMonitor::add(const SelfCheckResult& frame) {

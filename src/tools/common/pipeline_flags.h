@@ -54,6 +54,9 @@ inline void add_pipeline_flags(CLI::App& app, pipeline::PipelineOptions& options
     app.add_option("--correction-spacing", options.sample_correction.spacing_factor,
                    "sample correction: finest scale in mean sample spacings (pipeline option "
                    "sample_correction.spacing_factor)");
+    app.add_option("--correction-min-sigma", options.sample_correction.min_sigma_px,
+                   "sample correction: the finest scale's least sigma in pixels (pipeline option "
+                   "sample_correction.min_sigma_px)");
   }
   if (groups.self_check) {
     app.add_flag("--self-check", options.self_check.enabled,

@@ -30,9 +30,16 @@ std::optional<EvaluateBagConfig> parse_evaluate_bag_args(int argc, const char* c
                  "judge the depth recorded in this bag (e.g. during a replay through the nodelet) instead of running "
                  "the pipeline; repeatable");
   app.add_option("--recorded-topic", s.recorded_topic, "the recorded depth's topic (32FC1 m or 16UC1 mm)");
+  bool recorded_self_check = true;
+  app.add_option("--recorded-self-check", recorded_self_check,
+                 "true: the recording's node held out its self-check samples (the nodelet's default, "
+                 "config/endoddc.yaml), so the baselines get the samples it kept (the split is a function of the "
+                 "frame, reproduced here); false: it completed from every sample")
+      ->default_val(true);
   app.add_option("--time-tolerance", s.time_tolerance_s, "header stamps within this many seconds belong to one frame");
   endoddc::tools::add_evaluation_flags(app, c.evaluation);
   if (!endoddc::tools::parse_command_line(app, kProgram, argc, argv, out, err, exit_code)) return std::nullopt;
+  if (!s.recorded_bags.empty()) c.evaluation.pipeline.self_check.enabled = recorded_self_check;
   auto& baselines = c.evaluation.baselines;
   if (baselines.size() == 1 && baselines.front() == "none") baselines.clear();
   return c;

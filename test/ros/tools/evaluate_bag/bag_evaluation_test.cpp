@@ -270,6 +270,18 @@ TEST_F(BagTest, ARecordedCompletionIsJudgedInsteadOfThePipeline) {
   EXPECT_EQ(summary["model"], "recorded /dense_depth/image_rect");
   EXPECT_LT(double(summary["rmse_mm"]), 1e-3);  // the GT against itself, through 32FC1 metres
   EXPECT_GT(double(summary["baselines"]["nearest"]["rmse_mm"]), 0.1);
+  // The baselines get the samples the node kept (its self-check held a tenth out, by default);
+  // told that it held none out, they get them all and fill better.
+  const auto all = evaluate_bag({"--bag", bag_, "--recorded", recorded, "--recorded-self-check", "false", "--out",
+                                 dir_->file("recorded_all")});
+  ASSERT_EQ(all.code, 0) << all.err;
+  const auto all_summary = read_json(dir_->file("recorded_all") + "/summary.json");
+  EXPECT_LT(double(all_summary["baselines"]["nearest"]["mae_mm"]), double(summary["baselines"]["nearest"]["mae_mm"]));
+  // The evaluator's own samples cannot match what the recording was completed from.
+  const auto drawn = evaluate_bag({"--bag", bag_, "--recorded", recorded, "--points", "500", "--out",
+                                   dir_->file("recorded_drawn")});
+  EXPECT_NE(drawn.code, 0);
+  EXPECT_NE(drawn.err.find("'points' must be 0"), std::string::npos) << drawn.err;
 }
 
 }  // namespace
