@@ -22,12 +22,20 @@ struct FrameInput {
   std_msgs::Header header;        ///< the colour image's: stamp and optical frame of every output
   sensor_msgs::CameraInfo info;   ///< republished with the depth
   ros::WallTime received;         ///< when the callback got it (for the end-to-end latency)
+  /// Its stamp is more than FrameChecks::backward_jump_s behind the last accepted one: a new
+  /// timeline (a looped or restarted bag, a reset simulated clock), accepted; the caller restarts
+  /// the stale-frame rule from it and says so once.
+  bool stamps_jumped_back = false;
 };
 
 /// Checks applied to every frame.
 struct FrameChecks {
-  double max_stamp_skew_s = 0.05;   ///< |colour stamp - sparse stamp| allowed
-  std::optional<ros::Time> last_stamp;  ///< frames not newer than this are stale (out of order)
+  double max_stamp_skew_s = 0.05;   ///< |colour - sparse stamp| and |colour - CameraInfo stamp| allowed
+  /// Frames not newer than this are stale (out of order), unless more than backward_jump_s older.
+  std::optional<ros::Time> last_stamp;
+  /// A stamp this far behind the last accepted one starts a new timeline instead of being stale
+  /// (rosbag play -l, a restarted bag; out-of-order delivery is never a second late).
+  double backward_jump_s = 1.0;
 };
 
 /// Colour + CameraInfo, common to both sparse inputs: encodings, sizes, calibration, stamps.

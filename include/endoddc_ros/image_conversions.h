@@ -26,12 +26,19 @@ struct ColourImage {
 /// rgb8, bgr8 or mono8 (and their "8UC3"/"8UC1" aliases as bgr8/mono8, as cv_bridge reads them).
 ColourImage colour_from_image(const sensor_msgs::Image& image);
 
+/// This host's byte order, against a message's is_bigendian (multi-byte fields are swapped where
+/// they differ).
+bool host_is_big_endian();
+
 /// Sparse depth registered to the colour image, in mm ([H,W] float32, 0 = no sample): 16UC1 (mm)
-/// or 32FC1 (metres; NaN, +-inf and 0 mean no sample, REP 118). A negative depth throws.
+/// or 32FC1 (metres; NaN, +-inf and 0 mean no sample, REP 118). A finite negative depth throws.
 torch::Tensor sparse_depth_mm_from_image(const sensor_msgs::Image& image);
 
-/// Pinhole intrinsics from K. Throws for an all-zero K (an uncalibrated camera), a non-positive or
-/// non-finite focal length, or a size of 0.
+/// Pinhole intrinsics of a rectified
+/// image: from P (fx = P[0], fy = P[5], cx = P[2], cy = P[6]; Tx and Ty, a stereo baseline, do not
+/// move this camera's pixels), from K only where P is all zero (a driver that fills K alone).
+/// Throws for all-zero P and K (an uncalibrated camera), a non-positive or non-finite focal length,
+/// a size of 0, binning, or a region of interest smaller than the image.
 endoddc::data::Intrinsics intrinsics_from_camera_info(const sensor_msgs::CameraInfo& info);
 
 /// Output encodings of dense depth.

@@ -1,11 +1,14 @@
 #include "endoddc_ros/cloud_conversions.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <string>
 
 #include <pcl_conversions/pcl_conversions.h>
-#include <tf2_sensor_msgs/tf2_sensor_msgs.h>
+#include <tf2/LinearMath/Transform.h>
 
 #include "endoddc/pipeline/projection.h"
 #include "endoddc_ros/conversion_error.h"
@@ -14,33 +17,60 @@ namespace endoddc_ros {
 
 torch::Tensor points_mm_from_cloud(const sensor_msgs::PointCloud2& cloud,
                                    const geometry_msgs::TransformStamped& camera_from_cloud) {
-  for (const char* name : {"x", "y", "z"}) {
+  std::array<uint32_t, 3> offsets{};
+  const char* names[] = {"x", "y", "z"};
+  for (size_t axis = 0; axis < 3; ++axis) {
     bool found = false;
     for (const auto& field : cloud.fields) {
-      if (field.name == name) {
+      if (field.name == names[axis]) {
         if (field.datatype != sensor_msgs::PointField::FLOAT32 || field.count != 1) {
-          throw ConversionError(std::string("sparse cloud field '") + name + "' is not one float32");
+          throw ConversionError(std::string("sparse cloud field '") + names[axis] + "' is not one float32");
         }
+        if (static_cast<uint64_t>(field.offset) + sizeof(float) > cloud.point_step) {
+          throw ConversionError(std::string("sparse cloud field '") + names[axis] + "' at offset " +
+                                std::to_string(field.offset) + " lies outside its " +
+                                std::to_string(cloud.point_step) + "-byte point");
+        }
+        offsets[axis] = field.offset;
         found = true;
       }
     }
-    if (!found) throw ConversionError(std::string("sparse cloud has no '") + name + "' field");
+    if (!found) throw ConversionError(std::string("sparse cloud has no '") + names[axis] + "' field");
   }
   const uint64_t points = static_cast<uint64_t>(cloud.width) * cloud.height;
-  if (cloud.point_step == 0 || cloud.row_step < static_cast<uint64_t>(cloud.width) * cloud.point_step ||
-      cloud.data.size() < static_cast<uint64_t>(cloud.row_step) * cloud.height) {
+  // Rows may be padded (row_step > width * point_step): each row starts at its own row_step.
+  const uint64_t row_bytes = static_cast<uint64_t>(cloud.width) * cloud.point_step;
+  if (cloud.point_step == 0 || cloud.row_step < row_bytes ||
+      (cloud.height > 0 && cloud.data.size() < static_cast<uint64_t>(cloud.row_step) * (cloud.height - 1) + row_bytes)) {
     throw ConversionError("sparse cloud data (" + std::to_string(cloud.data.size()) + " bytes) is shorter than its " +
                           std::to_string(points) + " points need");
   }
-  sensor_msgs::PointCloud2 moved;
-  tf2::doTransform(cloud, moved, camera_from_cloud);
+  const auto& q = camera_from_cloud.transform.rotation;
+  const auto& t = camera_from_cloud.transform.translation;
+  const tf2::Transform camera_from_sensor(tf2::Quaternion(q.x, q.y, q.z, q.w), tf2::Vector3(t.x, t.y, t.z));
+  const bool swap = static_cast<bool>(cloud.is_bigendian) != host_is_big_endian();
+  auto read_float = [swap](const uint8_t* at) {
+    std::array<uint8_t, 4> bytes;
+    std::memcpy(bytes.data(), at, 4);
+    if (swap) std::reverse(bytes.begin(), bytes.end());
+    float value;
+    std::memcpy(&value, bytes.data(), 4);
+    return value;
+  };
   auto out = torch::empty({static_cast<int64_t>(points), 3}, torch::kFloat);
   auto acc = out.accessor<float, 2>();
-  sensor_msgs::PointCloud2ConstIterator<float> x(moved, "x"), y(moved, "y"), z(moved, "z");
-  for (int64_t i = 0; i < static_cast<int64_t>(points); ++i, ++x, ++y, ++z) {
-    acc[i][0] = *x * 1000.0f;
-    acc[i][1] = *y * 1000.0f;
-    acc[i][2] = *z * 1000.0f;
+  int64_t i = 0;
+  for (uint32_t row = 0; row < cloud.height; ++row) {
+    const uint8_t* row_start = cloud.data.data() + static_cast<uint64_t>(row) * cloud.row_step;
+    for (uint32_t col = 0; col < cloud.width; ++col, ++i) {
+      const uint8_t* point = row_start + static_cast<uint64_t>(col) * cloud.point_step;
+      const tf2::Vector3 moved = camera_from_sensor * tf2::Vector3(read_float(point + offsets[0]),
+                                                                    read_float(point + offsets[1]),
+                                                                    read_float(point + offsets[2]));
+      acc[i][0] = static_cast<float>(moved.x()) * 1000.0f;
+      acc[i][1] = static_cast<float>(moved.y()) * 1000.0f;
+      acc[i][2] = static_cast<float>(moved.z()) * 1000.0f;
+    }
   }
   return out;
 }

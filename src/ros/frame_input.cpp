@@ -20,16 +20,28 @@ FrameInput frame_from_colour(const sensor_msgs::Image& colour, const sensor_msgs
     throw ConversionError("CameraInfo is " + size_text(info.width, info.height) + " but the colour image is " +
                           size_text(colour.width, colour.height));
   }
+  // The calibration must be the image's own: a CameraInfo is stamped like its image, and one
+  // further off than the sparse depth may be is another moment's (a zoom, a re-calibration).
+  const double info_skew = std::abs((colour.header.stamp - info.header.stamp).toSec());
+  if (info_skew > checks.max_stamp_skew_s) {
+    throw ConversionError("CameraInfo stamp is " + std::to_string(info_skew) + " s from the colour image's (limit " +
+                          std::to_string(checks.max_stamp_skew_s) + " s)");
+  }
   const double skew = std::abs((colour.header.stamp - sparse_stamp).toSec());
   if (skew > checks.max_stamp_skew_s) {
     throw ConversionError("colour and sparse depth stamps are " + std::to_string(skew) + " s apart (limit " +
                           std::to_string(checks.max_stamp_skew_s) + " s)");
   }
+  bool jumped_back = false;
   if (checks.last_stamp && colour.header.stamp <= *checks.last_stamp) {
-    throw ConversionError("stale frame: stamp " + std::to_string(colour.header.stamp.toSec()) +
-                          " is not newer than the last accepted " + std::to_string(checks.last_stamp->toSec()));
+    jumped_back = (*checks.last_stamp - colour.header.stamp).toSec() > checks.backward_jump_s;
+    if (!jumped_back) {
+      throw ConversionError("stale frame: stamp " + std::to_string(colour.header.stamp.toSec()) +
+                            " is not newer than the last accepted " + std::to_string(checks.last_stamp->toSec()));
+    }
   }
   FrameInput frame;
+  frame.stamps_jumped_back = jumped_back;
   frame.colour = colour_from_image(colour);
   frame.input.image = frame.colour.pixels;
   frame.input.channel_order = frame.colour.order;
@@ -45,6 +57,14 @@ FrameInput frame_from_sparse_image(const sensor_msgs::Image& colour, const senso
   if (sparse.width != colour.width || sparse.height != colour.height) {
     throw ConversionError("sparse depth is " + size_text(sparse.width, sparse.height) + " but the colour image is " +
                           size_text(colour.width, colour.height) + " (it must be registered to it)");
+  }
+  // A depth image is read pixel for pixel with the colour one: it must be in the colour camera's
+  // frame (registered, e.g. by depth_image_proc/register); a ToF in its own frame publishes points.
+  if (!sparse.header.frame_id.empty() && !colour.header.frame_id.empty() &&
+      sparse.header.frame_id != colour.header.frame_id) {
+    throw ConversionError("sparse depth image is in frame '" + sparse.header.frame_id + "' but the colour image in '" +
+                          colour.header.frame_id +
+                          "': register it to the colour camera, or publish the sensor's points (sparse_input: points)");
   }
   auto frame = frame_from_colour(colour, info, sparse.header.stamp, checks);
   frame.input.sparse_depth_mm = sparse_depth_mm_from_image(sparse);

@@ -12,7 +12,6 @@
 
 namespace endoddc_ros {
 namespace enc = sensor_msgs::image_encodings;
-namespace {
 
 bool host_is_big_endian() {
   const uint16_t probe = 1;
@@ -20,6 +19,8 @@ bool host_is_big_endian() {
   std::memcpy(&first, &probe, 1);
   return first == 0;
 }
+
+namespace {
 
 // Rows of `bytes_per_pixel * width` bytes copied out of a stepped buffer into a tensor of `shape`.
 torch::Tensor copy_rows(const sensor_msgs::Image& image, int64_t bytes_per_pixel, torch::Dtype dtype,
@@ -74,9 +75,11 @@ torch::Tensor sparse_depth_mm_from_image(const sensor_msgs::Image& image) {
     depth_mm = copy_rows(image, 2, torch::kInt16, {h, w}).to(torch::kInt32).bitwise_and(0xFFFF).to(torch::kFloat);
   } else if (image.encoding == enc::TYPE_32FC1) {
     const auto metres = copy_rows(image, 4, torch::kFloat, {h, w});
-    if ((metres < 0).any().item<bool>()) {
+    // -Inf is REP 118's "too close" (no sample); a finite negative depth is a broken sensor.
+    const auto negative = torch::isfinite(metres) & (metres < 0);
+    if (negative.any().item<bool>()) {
       throw ConversionError("sparse depth holds negative values (min " +
-                            std::to_string(metres.min().item<float>()) + " m)");
+                            std::to_string(metres.masked_select(negative).min().item<float>()) + " m)");
     }
     // NaN and +-inf are "no return" (REP 118); 0 is no sample.
     depth_mm = torch::where(torch::isfinite(metres), metres * 1000.0f, torch::zeros_like(metres));
@@ -87,19 +90,44 @@ torch::Tensor sparse_depth_mm_from_image(const sensor_msgs::Image& image) {
 }
 
 endoddc::data::Intrinsics intrinsics_from_camera_info(const sensor_msgs::CameraInfo& info) {
-  bool all_zero = true;
-  for (double k : info.K) all_zero = all_zero && k == 0.0;
-  if (all_zero) throw ConversionError("CameraInfo has an all-zero K (uncalibrated camera)");
+  if (info.width == 0 || info.height == 0) throw ConversionError("CameraInfo has a size of 0");
+  if (info.binning_x > 1 || info.binning_y > 1) {
+    throw ConversionError("CameraInfo has binning " + std::to_string(info.binning_x) + "x" +
+                          std::to_string(info.binning_y) + "; binned images are not supported (publish them unbinned)");
+  }
+  const auto& roi = info.roi;
+  const bool full_roi = roi.x_offset == 0 && roi.y_offset == 0 &&
+                        ((roi.width == 0 && roi.height == 0) || (roi.width == info.width && roi.height == info.height));
+  if (!full_roi) {
+    throw ConversionError("CameraInfo has a region of interest (" + std::to_string(roi.width) + "x" +
+                          std::to_string(roi.height) + " at " + std::to_string(roi.x_offset) + "," +
+                          std::to_string(roi.y_offset) + "); cropped images are not supported");
+  }
+  // The images endoddc takes are rectified (image_rect): their camera is P's left 3x3, as
+  // image_geometry::PinholeCameraModel has it; K (the raw camera) only where P was never filled.
+  bool p_zero = true;
+  for (double p : info.P) p_zero = p_zero && p == 0.0;
+  bool k_zero = true;
+  for (double k : info.K) k_zero = k_zero && k == 0.0;
+  if (p_zero && k_zero) throw ConversionError("CameraInfo has an all-zero P and K (uncalibrated camera)");
   endoddc::data::Intrinsics K;
-  K.fx = info.K[0];
-  K.fy = info.K[4];
-  K.cx = info.K[2];
-  K.cy = info.K[5];
+  const char* source = p_zero ? "K" : "P";
+  if (p_zero) {
+    K.fx = info.K[0];
+    K.fy = info.K[4];
+    K.cx = info.K[2];
+    K.cy = info.K[5];
+  } else {
+    K.fx = info.P[0];
+    K.fy = info.P[5];
+    K.cx = info.P[2];
+    K.cy = info.P[6];
+  }
   if (!(std::isfinite(K.fx) && std::isfinite(K.fy) && K.fx > 0 && K.fy > 0 && std::isfinite(K.cx) &&
         std::isfinite(K.cy))) {
-    throw ConversionError("CameraInfo K has a non-positive or non-finite focal length or principal point");
+    throw ConversionError(std::string("CameraInfo ") + source +
+                          " has a non-positive or non-finite focal length or principal point");
   }
-  if (info.width == 0 || info.height == 0) throw ConversionError("CameraInfo has a size of 0");
   return K;
 }
 

@@ -3,7 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include <sensor_msgs/point_cloud2_iterator.h>
@@ -65,6 +67,44 @@ TEST(CloudConversions, PointsInMillimetresAfterTheTransform) {
   auto doubles = cloud;
   doubles.fields[0].datatype = sensor_msgs::PointField::FLOAT64;
   EXPECT_THROW(points_mm_from_cloud(doubles, identity()), ConversionError);
+  auto outside = cloud;
+  outside.fields[2].offset = outside.point_step - 2;
+  EXPECT_THROW(points_mm_from_cloud(outside, identity()), ConversionError);
+}
+
+// An organised cloud whose rows are padded (row_step > width * point_step), as some drivers align
+// them: each row is read from its own start, the padding (garbage here) never.
+TEST(CloudConversions, PaddedRowsAreReadByRowStep) {
+  const std::vector<std::array<float, 3>> points = {
+      {0.01f, 0.02f, 0.03f}, {0.04f, 0.05f, 0.06f}, {0.07f, 0.08f, 0.09f},
+      {0.10f, 0.11f, 0.12f}, {0.13f, 0.14f, 0.15f}, {0.16f, 0.17f, 0.18f}};
+  const auto packed = make_cloud(points, "tof");
+  sensor_msgs::PointCloud2 padded = packed;
+  padded.height = 2;
+  padded.width = 3;
+  const uint32_t padding = 20;
+  padded.row_step = 3 * packed.point_step + padding;
+  padded.data.assign(static_cast<size_t>(padded.row_step) * 2, 0xAB);
+  for (uint32_t row = 0; row < 2; ++row) {
+    std::memcpy(padded.data.data() + row * padded.row_step, packed.data.data() + row * 3 * packed.point_step,
+                3 * packed.point_step);
+  }
+  const auto read = points_mm_from_cloud(padded, identity());
+  ASSERT_EQ(read.size(0), 6);
+  for (int64_t i = 0; i < 6; ++i) {
+    for (int64_t a = 0; a < 3; ++a) EXPECT_NEAR(read[i][a].item<float>(), points[i][a] * 1000.0f, 1e-3) << i << "," << a;
+  }
+  // The last row needs no padding after it.
+  padded.data.resize(padded.data.size() - padding);
+  EXPECT_TRUE(torch::equal(points_mm_from_cloud(padded, identity()), read));
+  padded.data.resize(padded.data.size() - 1);
+  EXPECT_THROW(points_mm_from_cloud(padded, identity()), ConversionError);
+
+  // Big-endian data on a little-endian host (or the reverse) is byte-swapped.
+  sensor_msgs::PointCloud2 swapped = packed;
+  swapped.is_bigendian = !packed.is_bigendian;
+  for (size_t at = 0; at + 4 <= swapped.data.size(); at += 4) std::reverse(swapped.data.begin() + at, swapped.data.begin() + at + 4);
+  EXPECT_TRUE(torch::allclose(points_mm_from_cloud(swapped, identity()), points_mm_from_cloud(packed, identity())));
 }
 
 TEST(CloudConversions, DenseCloudFieldsSizesAndColours) {

@@ -58,7 +58,7 @@ TEST(FrameInput, BadFramesAreRejectedWithTheirReason) {
   expect_reject([&] { frame_from_sparse_image(colour, info(0.0), sparse, {}); }, "zero stamp");
   auto uncalibrated = info(10.0);
   uncalibrated.K.fill(0.0);
-  expect_reject([&] { frame_from_sparse_image(colour, uncalibrated, sparse, {}); }, "all-zero K");
+  expect_reject([&] { frame_from_sparse_image(colour, uncalibrated, sparse, {}); }, "all-zero P and K");
   auto small = sparse;
   small.width = 3;
   small.step = 12;
@@ -67,9 +67,27 @@ TEST(FrameInput, BadFramesAreRejectedWithTheirReason) {
   other_info.width = 8;
   expect_reject([&] { frame_from_sparse_image(colour, other_info, sparse, {}); }, "CameraInfo is 8x4");
   expect_reject([&] { frame_from_sparse_image(colour, info(10.0), image(enc::TYPE_32FC1, 4, 10.2), {}); }, "apart");
+  // The calibration belongs to its image: stamped within the skew limit, or the frame is dropped.
+  expect_reject([&] { frame_from_sparse_image(colour, info(10.3), sparse, {}); }, "CameraInfo stamp");
+  EXPECT_NO_THROW(frame_from_sparse_image(colour, info(10.01), sparse, {}));
+  // A sparse depth image in another camera's frame is not registered to the colour image.
+  auto unregistered = sparse;
+  unregistered.header.frame_id = "tof_optical_frame";
+  expect_reject([&] { frame_from_sparse_image(colour, info(10.0), unregistered, {}); }, "tof_optical_frame");
+  auto unnamed = sparse;  // a frame_id left empty names nothing to compare
+  unnamed.header.frame_id.clear();
+  EXPECT_NO_THROW(frame_from_sparse_image(colour, info(10.0), unnamed, {}));
   FrameChecks after;
   after.last_stamp = ros::Time(10.0);
   expect_reject([&] { frame_from_sparse_image(colour, info(10.0), sparse, after); }, "stale");
+  // Out of order by less than a second: stale. A second and more back: a restarted source, whose
+  // frames are used again (and flagged, so the nodelet restarts the rule and warns once).
+  after.last_stamp = ros::Time(10.5);
+  expect_reject([&] { frame_from_sparse_image(colour, info(10.0), sparse, after); }, "stale");
+  after.last_stamp = ros::Time(40.0);
+  const auto restarted = frame_from_sparse_image(colour, info(10.0), sparse, after);
+  EXPECT_TRUE(restarted.stamps_jumped_back);
+  EXPECT_FALSE(frame_from_sparse_image(colour, info(10.0), sparse, {}).stamps_jumped_back);
   expect_reject([&] { frame_from_sparse_image(image(enc::RGBA8, 4, 10.0), info(10.0), sparse, {}); }, "rgba8");
   expect_reject([&] { frame_from_sparse_image(colour, info(10.0), image(enc::MONO8, 1, 10.0), {}); }, "mono8");
   // Points: the same colour checks, the points kept as given.

@@ -89,10 +89,14 @@ TEST(ImageConversions, SparseDepthInMillimetresFromEitherEncodingAndByteOrder) {
     put_bytes(m32, 0, 1, &metres, 4, big);
     put_bytes(m32, 1, 0, &nan, 4, big);
     put_bytes(m32, 1, 1, &inf, 4, big);
+    const float too_close = -inf;  // REP 118: -Inf is "too close", a missing sample, not a negative depth
+    put_bytes(m32, 1, 2, &too_close, 4, big);
     const auto d32 = sparse_depth_mm_from_image(m32);
     EXPECT_NEAR(d32[0][1].item<float>(), 42.5f, 1e-4) << big;
     EXPECT_EQ(d32[1][0].item<float>(), 0.0f);  // NaN = no return
     EXPECT_EQ(d32[1][1].item<float>(), 0.0f);
+    EXPECT_EQ(d32[1][2].item<float>(), 0.0f);
+    EXPECT_EQ((d32 > 0).sum().item<int64_t>(), 1);
     EXPECT_TRUE(torch::isfinite(d32).all().item<bool>());
     const float negative = -0.01f;
     put_bytes(m32, 0, 0, &negative, 4, big);
@@ -118,6 +122,33 @@ TEST(ImageConversions, CameraInfoToIntrinsics) {
   auto negative = info;
   negative.K[0] = -1.0;
   EXPECT_THROW(intrinsics_from_camera_info(negative), ConversionError);
+
+  // A rectifying driver publishes the raw camera in K and the rectified one in P: rectified
+  // images are projected with P (as image_geometry and depth_image_proc do); its Tx, Ty (a stereo
+  // baseline) do not move this camera's own pixels.
+  auto rectified = info;
+  rectified.P = {250.0, 0.0, 161.0, -12.5, 0.0, 252.0, 126.0, 0.0, 0.0, 0.0, 1.0, 0.0};
+  const auto P = intrinsics_from_camera_info(rectified);
+  EXPECT_EQ(P.fx, 250.0);
+  EXPECT_EQ(P.fy, 252.0);
+  EXPECT_EQ(P.cx, 161.0);
+  EXPECT_EQ(P.cy, 126.0);
+  auto bad_p = rectified;
+  bad_p.P[5] = 0.0;  // a P that is set but has no focal length: wrong, not a reason to fall back to K
+  EXPECT_THROW(intrinsics_from_camera_info(bad_p), ConversionError);
+  // Binning and a region of interest change the pixel grid the intrinsics describe: refused.
+  auto binned = rectified;
+  binned.binning_x = 2;
+  EXPECT_THROW(intrinsics_from_camera_info(binned), ConversionError);
+  auto cropped = rectified;
+  cropped.roi.x_offset = 8;
+  cropped.roi.width = 160;
+  cropped.roi.height = 128;
+  EXPECT_THROW(intrinsics_from_camera_info(cropped), ConversionError);
+  auto full_roi = rectified;  // an ROI spanning the whole image is no ROI
+  full_roi.roi.width = 320;
+  full_roi.roi.height = 256;
+  EXPECT_EQ(intrinsics_from_camera_info(full_roi).fx, 250.0);
 }
 
 TEST(ImageConversions, DenseDepthOutWithNanOrZeroForInvalid) {

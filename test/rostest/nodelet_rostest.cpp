@@ -1,7 +1,8 @@
 // The nodelet under rostest (test/rostest/nodelet.test): synthetic frames in, depth + cloud + stats
 // out with matching stamps, frames and sizes and a bounded error against ground truth; bad frames
 // dropped while good ones are still served; the point-cloud input through a static TF giving the
-// image input's depth; depth_image_proc's cloud from our depth equal to our own cloud; the
+// image input's depth; depth_image_proc's cloud from our depth equal to our own cloud (with the
+// rectified camera in P and a different raw one in K); the
 // diffusion-schedule knob; and a nodelet unloaded while it completes a frame.
 #include <gtest/gtest.h>
 
@@ -66,6 +67,14 @@ TestFrame make_frame(int index, double stamp_s) {
   f.colour = m.colour;
   f.sparse = m.sparse;
   f.info = m.info;
+  // As a rectifying driver publishes for image_rect: the raw camera in K (here with a 17 % longer
+  // focal length and an offset centre), the rectified one, which the images are, in P. A node that
+  // projected with K would put the cloud's samples on the wrong pixels and publish a cloud 17 %
+  // off depth_image_proc's, which uses P.
+  f.info.K[0] *= 1.17;
+  f.info.K[4] *= 1.17;
+  f.info.K[2] += 6.0;
+  f.info.K[5] -= 4.0;
   f.cloud = m.cloud;
   return f;
 }
@@ -258,7 +267,10 @@ TEST(DepthCompletionNodelet, BadFramesAreDroppedAndGoodOnesStillServed) {
     const float nan = std::nanf("");
     for (size_t k = 0; k + 4 <= f.sparse.data.size(); k += 4) std::memcpy(f.sparse.data.data() + k, &nan, 4);
   });
-  bad_frame([](TestFrame& f) { f.info.K.fill(0.0); });  // uncalibrated
+  bad_frame([](TestFrame& f) {  // uncalibrated
+    f.info.K.fill(0.0);
+    f.info.P.fill(0.0);
+  });
   const int synced_bad = bad;
   bad_frame([](TestFrame&) {}, /*with_info=*/false);     // no CameraInfo: never a frame
   bad_frame([](TestFrame& f) { f.cloud.header.frame_id = "nowhere"; });  // a cloud without TF

@@ -234,6 +234,12 @@ void DepthCompletionNodelet::on_sparse_cloud(const sensor_msgs::ImageConstPtr& c
 void DepthCompletionNodelet::accept(FrameInput frame) {
   {
     std::lock_guard<std::mutex> lock(state_mutex_);
+    if (frame.stamps_jumped_back && last_stamp_) {
+      // One warning per jump: the frames after it are newer than this one again.
+      NODELET_WARN("stamps jumped back by %.3f s (a looped or restarted source): the stale-frame rule restarts at %.3f",
+                   (*last_stamp_ - frame.header.stamp).toSec(), frame.header.stamp.toSec());
+      if (tf_buffer_) tf_buffer_->clear();  // its transforms belong to the old timeline
+    }
     last_stamp_ = frame.header.stamp;
   }
   slot_.put(std::move(frame));
