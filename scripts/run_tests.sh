@@ -1,6 +1,10 @@
 #!/usr/bin/env bash
-# Installs what the build needs (Debian 12 packages, when missing), builds endoddc and runs every test.
-#   scripts/run_tests.sh            build folder: build/ (override with ENDODDC_BUILD_DIR)
+# Installs what the build needs (Debian 12 packages, when missing), builds endoddc and runs every test,
+# twice: against Debian's libtorch (1.13, CPU), and against the libtorch a GPU robot runs, PyPI's
+# torch==2.9.1 (a CUDA build: the CUDA code paths compile and link; the *_CUDA tests skip without a
+# device), so neither build can break unseen.
+#   scripts/run_tests.sh            build folders: build/ and build-pypi-torch/ (ENDODDC_BUILD_DIR,
+#                                   ENDODDC_PYPI_BUILD_DIR); ENDODDC_PYPI_TORCH=0 skips the second
 # Extra CMake arguments may be passed in ENDODDC_CMAKE_ARGS (e.g. -DTorch_DIR=... for another libtorch).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -23,4 +27,22 @@ cmake --build "$build" -j "$jobs"
 
 # Each test binary is one CTest entry; libtorch's thread pool is kept small on small machines.
 export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
+started=$(date +%s)
 ctest --test-dir "$build" --output-on-failure --timeout 1800 -j 1
+echo "endoddc: Debian's libtorch: tests passed in $(( $(date +%s) - started )) s"
+
+[ "${ENDODDC_PYPI_TORCH:-1}" = 0 ] && exit 0
+started=$(date +%s)
+pypi_build="${ENDODDC_PYPI_BUILD_DIR:-$root/build-pypi-torch}"
+# shellcheck source=scripts/pypi_torch.sh
+source "$root/scripts/pypi_torch.sh"
+torch_dir="$(endoddc_pypi_torch "$pypi_build/venv")"
+link_flags="$(endoddc_pypi_torch_link_flags)"
+export ROS_HOME="$pypi_build/ros_home"
+mkdir -p "$ROS_HOME"
+cmake -S "$root" -B "$pypi_build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 \
+  -DPython3_EXECUTABLE=/usr/bin/python3 -DTorch_DIR="$torch_dir/share/cmake/Torch" \
+  -DCMAKE_EXE_LINKER_FLAGS="$link_flags" -DCMAKE_SHARED_LINKER_FLAGS="$link_flags" ${ENDODDC_CMAKE_ARGS:-}
+cmake --build "$pypi_build" -j "$jobs"
+ctest --test-dir "$pypi_build" --output-on-failure --timeout 1800 -j 1
+echo "endoddc: PyPI's torch==$ENDODDC_TORCH_VERSION: built and tests passed in $(( $(date +%s) - started )) s"

@@ -538,8 +538,9 @@ TEST(EvaluatorOptions, ReadAndWriteThroughTheOneSchema) {
                io::ConfigError);
 }
 
-// The tiny model with the self-check on (random weights from seed 0: a network worse than
-// nearest fill on every frame).
+// The tiny model with the self-check on (random weights from seed 0) and the network's depth as it
+// comes (no fine detail, no sample correction, which would pull it to the samples): a network
+// worse than nearest fill on every frame.
 pipeline::PipelineOptions self_checked_options(pipeline::Fallback fallback = pipeline::Fallback::kNone) {
   torch::manual_seed(0);
   pipeline::PipelineOptions p;
@@ -547,6 +548,8 @@ pipeline::PipelineOptions self_checked_options(pipeline::Fallback fallback = pip
   p.network_height = kHeight;
   p.network_width = kWidth;
   p.threads = 1;
+  p.fine_detail.enabled = false;
+  p.sample_correction.enabled = false;
   p.self_check.enabled = true;
   p.self_check.fallback = fallback;
   return p;

@@ -149,17 +149,18 @@ TEST(ShippedModel, BeatsTheClassicalFillsFromTensToTensOfThousandsOfPointsAndFor
   }
 }
 
-// Where it does not reach it yet (README "Sensors and densities": 50000 uniform points, 61 % of the
-// pixels, where nearest fill is nearly exact), the sample correction keeps it close: a guard
-// against losing that, not the floor.
-TEST(ShippedModel, StaysCloseToNearestFillWhereMostPixelsAreMeasured) {
+// Where most pixels are measured (50000 uniform points, 61 % of them) nearest fill is nearly exact
+// and the network, at half the camera's resolution, cannot hold the samples' detail: the pipeline's
+// camera-resolution steps (fine detail, then the sample correction) carry the model past it; the
+// network alone is far behind.
+TEST(ShippedModel, BeatsNearestFillWhereMostPixelsAreMeasured) {
   CompletionPipeline pipeline{PipelineOptions{}};
   const auto s = scores_for(pipeline, data::SparsePattern::kUniform, 50000);
-  EXPECT_LT(s.rmse, 1.15 * s.best_rmse);
-  EXPECT_LT(s.mae, 1.35 * s.best_mae);
-  // Without the correction the network alone is far behind there.
+  EXPECT_LT(s.rmse, s.best_rmse);
+  EXPECT_LT(s.mae, s.best_mae);
   PipelineOptions network_only;
   network_only.sample_correction.enabled = false;
+  network_only.fine_detail.enabled = false;
   CompletionPipeline raw(network_only);
   const auto r = scores_for(raw, data::SparsePattern::kUniform, 50000);
   EXPECT_GT(r.mae, 1.5 * s.mae);

@@ -14,6 +14,9 @@ namespace endoddc::data {
 /// Every pixel takes the value of the nearest measured pixel (Voronoi fill; Euclidean distance
 /// from OpenCV's 5x5-mask distance transform, exact at the measurements).
 torch::Tensor nearest_fill(const torch::Tensor& sparse_depth_mm);
+/// [1,H,W] float32 on the input's device: each pixel's distance in pixels to the nearest measured
+/// pixel (0 at the measurements; the same transform as nearest_fill). Without a measurement, +inf.
+torch::Tensor nearest_sample_distance(const torch::Tensor& sparse_depth_mm);
 
 /// IP-Basic (Ku, Harakeh, Waslander, "In Defense of Classical Image Processing: Fast Depth
 /// Completion on the CPU", CRV 2018), its fast variant: invert (d' = max_depth - d, so dilation

@@ -27,6 +27,7 @@
 #include "endoddc/pipeline/input_error.h"
 #include "endoddc/pipeline/precision.h"
 #include "endoddc/pipeline/sample_correction.h"
+#include "endoddc/pipeline/fine_detail.h"
 #include "endoddc/pipeline/self_check.h"
 #include "endoddc/pipeline/stage_timer.h"
 
@@ -98,6 +99,9 @@ struct PipelineOptions {
   /// After the network, at the input resolution: the depth follows the samples it was given
   /// (sample_correction.h). Held-out self-check samples are never used for it.
   SampleCorrectionOptions sample_correction;
+  /// Before the sample correction: the samples' detail finer than a network pixel
+  /// (fine_detail.h), where they are dense enough to have it.
+  FineDetailOptions fine_detail;
   SelfCheckOptions self_check;  ///< hold out samples to check the network on every frame
   DiffusionSampling sampling;   ///< the diffusion's DDIM schedule (default: the model's own)
   /// Speed on a GPU (README "Performance"). cuda_graphs: capture the network once for the network
@@ -136,6 +140,7 @@ void visit(V& v, PipelineOptions& o) {
   v.field("min_depth_mm", o.min_depth_mm);
   v.field("max_depth_mm", o.max_depth_mm);
   visit_child(v, "sample_correction", o.sample_correction);
+  visit_child(v, "fine_detail", o.fine_detail);
   visit_child(v, "self_check", o.self_check);
   visit_child(v, "sampling", o.sampling);
   v.field("cuda_graphs", o.cuda_graphs);

@@ -21,7 +21,9 @@ namespace endoddc::pipeline {
 struct SampleCorrectionOptions {
   bool enabled = true;
   /// Finest scale sigma = spacing_factor * sqrt(valid pixels / samples) px, at least min_sigma_px.
-  double spacing_factor = 1.0;
+  /// 0.5 was chosen on a tuning split of its own (README "Sensors and densities"): more pattern x
+  /// density cells won than with 1.0, none lost.
+  double spacing_factor = 0.5;
   double min_sigma_px = 1.0;
   int64_t scales = 3;          ///< sigma, 4 sigma, 16 sigma, ... (>= 1)
   double coarse_weight = 0.1;  ///< weight of each scale relative to the next finer one, (0, 1]

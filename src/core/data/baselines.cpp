@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -68,6 +69,19 @@ torch::Tensor nearest_fill(const torch::Tensor& sparse_depth_mm) {
   cv::Mat o = float_plane(out, 0);
   for (int y = 0; y < s.rows; ++y)
     for (int x = 0; x < s.cols; ++x) o.at<float>(y, x) = value[static_cast<size_t>(labels.at<int>(y, x))];
+  return out.to(sparse_depth_mm.device());
+}
+
+torch::Tensor nearest_sample_distance(const torch::Tensor& sparse_depth_mm) {
+  const auto sparse = cpu_sparse(sparse_depth_mm, "nearest_sample_distance");
+  const cv::Mat s = float_plane(sparse, 0);
+  const cv::Mat missing = s <= 0.0f;
+  auto out = torch::full_like(sparse, std::numeric_limits<float>::infinity());
+  if (cv::countNonZero(missing) == static_cast<int>(s.total())) return out.to(sparse_depth_mm.device());
+  cv::Mat dist, labels;
+  cv::distanceTransform(missing, dist, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+  cv::Mat o = float_plane(out, 0);
+  dist.copyTo(o);
   return out.to(sparse_depth_mm.device());
 }
 

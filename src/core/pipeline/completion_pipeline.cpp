@@ -173,6 +173,7 @@ void PipelineOptions::validate() const {
   if (!(min_depth_mm >= 0.0 && min_depth_mm < max_depth_mm)) {
     fail("'min_depth_mm' and 'max_depth_mm' must satisfy 0 <= min < max");
   }
+  fine_detail.validate();
   parse_precision(precision);
   try {
     check_channels_last_stages(channels_last);
@@ -396,10 +397,13 @@ CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
   const auto restored = geometry.depth_to_input(network_depth_mm);  // [1,H,W]
   // A network pixel spans 1 / scale input pixels.
   const double network_pixel_px = 1.0 / std::min(geometry.scale_x(), geometry.scale_y());
-  auto depth_mm = options_.sample_correction.enabled
-                      ? correct_with_samples(restored.depth_mm, restored.valid, given_mm, options_.sample_correction,
-                                             network_pixel_px)
+  auto depth_mm = options_.fine_detail.enabled
+                      ? add_fine_detail(restored.depth_mm, restored.valid, given_mm, network_sparse_mm, geometry,
+                                        options_.fine_detail)
                       : restored.depth_mm;  // [1,H,W]
+  if (options_.sample_correction.enabled) {
+    depth_mm = correct_with_samples(depth_mm, restored.valid, given_mm, options_.sample_correction, network_pixel_px);
+  }
   const auto in_range =
       torch::isfinite(depth_mm) & (depth_mm >= options_.min_depth_mm) & (depth_mm <= options_.max_depth_mm);
   auto valid = restored.valid & in_range;  // [1,H,W]

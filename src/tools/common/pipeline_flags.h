@@ -54,6 +54,12 @@ inline void add_pipeline_flags(CLI::App& app, pipeline::PipelineOptions& options
     app.add_option("--correction-spacing", options.sample_correction.spacing_factor,
                    "sample correction: finest scale in mean sample spacings (pipeline option "
                    "sample_correction.spacing_factor)");
+    app.add_flag("--no-fine-detail{false}", options.fine_detail.enabled,
+                 "turn off the samples' detail finer than a network pixel where they are dense (pipeline option "
+                 "fine_detail.enabled)");
+    app.add_option("--fine-detail-scale", options.fine_detail.scale,
+                   "fine detail: the distance to the nearest sample at which its weight falls to 0.61, in network "
+                   "pixels (pipeline option fine_detail.scale)");
     app.add_option("--correction-min-sigma", options.sample_correction.min_sigma_px,
                    "sample correction: the finest scale's least sigma in pixels (pipeline option "
                    "sample_correction.min_sigma_px)");
@@ -75,7 +81,7 @@ inline void add_pipeline_flags(CLI::App& app, pipeline::PipelineOptions& options
                    "network stages in channels-last memory format, comma-separated: backbone,gru,diffusion,spn")
         ->delimiter(',');
     app.add_flag("--no-stage-timing{false}", options.stage_timing,
-                 "time only the whole frame (no device synchronisation at every stage boundary)");
+                 "time only the whole frame and the host stages (no CUDA event at the network's stage boundaries)");
   }
 }
 
