@@ -25,8 +25,14 @@ endoddc_pypi_torch() {
   "$python" -c 'import os, torch; print(os.path.dirname(os.path.dirname(torch.utils.cmake_prefix_path)))'
 }
 
-# libcuda.so.1 comes with the GPU driver; without it the linker must accept the CUDA libraries'
-# reference to it, which the loader on a GPU machine resolves (libtorch opens it only for a device).
+# Two things the wheel's libtorch needs at link time:
+# - libstdc++ first among the libraries: libtorch.so exports its own copy of std::filesystem, and an
+#   executable that lists libtorch first binds std::filesystem::remove_all to it and crashes there
+#   (a null call); listing libstdc++ first makes every std:: symbol the system's;
+# - libcuda.so.1 comes with the GPU driver; without it the linker must accept the CUDA libraries'
+#   reference to it, which the loader on a GPU machine resolves (libtorch opens it only for a device).
 endoddc_pypi_torch_link_flags() {
-  if ! ldconfig -p 2>/dev/null | grep -q 'libcuda\.so\.1'; then echo "-Wl,--allow-shlib-undefined"; fi
+  local flags="-Wl,--push-state,--no-as-needed -lstdc++ -Wl,--pop-state"
+  if ! ldconfig -p 2>/dev/null | grep -q 'libcuda\.so\.1'; then flags="$flags -Wl,--allow-shlib-undefined"; fi
+  echo "$flags"
 }
