@@ -64,7 +64,7 @@ TEST(FineDetail, DenseSamplesKeepTheirDetailSparseOnesAddNothing) {
   const auto sparse_network = network_of(geometry, sparse);
   const auto unchanged = add_fine_detail(sparse_network.depth_mm, sparse_network.valid, sparse,
                                          geometry.sparse_to_network(sparse), geometry, options);
-  const auto far = data::nearest_sample_distance(sparse) > 10.0;
+  const auto far = data::nearest_fill_and_distance(sparse).distance_px > 10.0;
   ASSERT_GT(far.sum().item<int64_t>(), kHeight * kWidth / 2);
   EXPECT_LT((unchanged - sparse_network.depth_mm).abs().masked_select(far).max().item<double>(), 1e-3);
   // Invalid pixels are never touched, and a frame without samples is returned as it came.
@@ -88,14 +88,15 @@ TEST(FineDetail, AtTheNetworksOwnResolutionThereIsNothingToAdd) {
   EXPECT_THROW(options.validate(), io::ConfigError);
 }
 
-TEST(NearestSampleDistance, IsZeroAtTheSamplesAndGrowsAwayFromThem) {
+TEST(NearestFillAndDistance, TheDistanceIsZeroAtTheSamplesAndGrowsAwayFromThem) {
   auto sparse = torch::zeros({1, 9, 9});
   sparse.index_put_({0, 4, 4}, 30.0f);
-  const auto d = data::nearest_sample_distance(sparse);
+  const auto both = data::nearest_fill_and_distance(sparse);
+  const auto& d = both.distance_px;
   EXPECT_EQ(d[0][4][4].item<float>(), 0.0f);
   EXPECT_NEAR(d[0][4][7].item<float>(), 3.0f, 1e-3);
   EXPECT_NEAR(d[0][0][0].item<float>(), 4.0f * std::sqrt(2.0f), 0.1);  // the 5x5 mask's Euclidean estimate
-  EXPECT_TRUE(std::isinf(data::nearest_sample_distance(torch::zeros({1, 3, 3}))[0][1][1].item<float>()));
+  EXPECT_TRUE(std::isinf(data::nearest_fill_and_distance(torch::zeros({1, 3, 3})).distance_px[0][1][1].item<float>()));
 }
 
 }  // namespace
