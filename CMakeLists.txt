@@ -10,10 +10,12 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
-option(ENDODDC_BUILD_TESTS "Build the unit and parity tests" ON)
+# Tests: with catkin, catkin's CATKIN_ENABLE_TESTING decides (ON by default); ENDODDC_BUILD_TESTS is
+# the switch of the plain-CMake build of the ROS-free core.
+option(ENDODDC_BUILD_TESTS "Build the unit and parity tests (plain CMake, without catkin)" ON)
 option(ENDODDC_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(ENDODDC_USE_PCH "Precompile the libtorch headers" ON)
-option(ENDODDC_BUILD_ROS "Build the ROS package when catkin is found (OFF: the ROS-free core only)" ON)
+option(ENDODDC_BUILD_ROS "Build the ROS package (needs catkin; OFF: the ROS-free core only, plain CMake)" ON)
 set(ENDODDC_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH
     "Folder with design/, golden/ and reference/ (the parity tests read it)")
 
@@ -29,6 +31,9 @@ if(Torch_DIR)
   # The same for the libraries TorchConfig looks up by name (it searches the system paths first).
   find_library(c10_LIBRARY c10 PATHS "${endoddc_torch_prefix}/lib" NO_DEFAULT_PATH)
   find_library(TORCH_LIBRARY torch PATHS "${endoddc_torch_prefix}/lib" NO_DEFAULT_PATH)
+  # Installed executables and the nodelet find that libtorch without LD_LIBRARY_PATH.
+  list(APPEND CMAKE_INSTALL_RPATH "${endoddc_torch_prefix}/lib")
+  set(CMAKE_INSTALL_RPATH_USE_LINK_PATH ON)
 endif()
 find_package(Torch REQUIRED)
 # CUDA-only code (device memory statistics, later graphs) compiles only against a CUDA libtorch.
@@ -43,25 +48,33 @@ find_package(HDF5 REQUIRED COMPONENTS C CXX)
 find_package(CLI11 QUIET)
 find_package(Threads REQUIRED)
 
-# catkin is optional: without it the core, its tools and its tests build with plain CMake.
+# The ROS package is built with catkin, the ordinary way; ENDODDC_BUILD_ROS=OFF builds the ROS-free
+# core, its tools and its tests with plain CMake (a GPU machine without ROS).
 set(ENDODDC_ROS_COMPONENTS
-  roscpp nodelet std_msgs sensor_msgs geometry_msgs diagnostic_msgs image_transport message_filters
+  roscpp roslib nodelet pluginlib std_msgs sensor_msgs geometry_msgs diagnostic_msgs image_transport message_filters
   tf2 tf2_ros tf2_msgs tf2_sensor_msgs pcl_conversions diagnostic_updater dynamic_reconfigure rosbag)
 if(ENDODDC_BUILD_ROS)
-  find_package(catkin QUIET COMPONENTS message_generation ${ENDODDC_ROS_COMPONENTS})
-endif()
-if(catkin_FOUND)
-  message(STATUS "endoddc: catkin found, building the ROS package")
+  find_package(catkin REQUIRED COMPONENTS message_generation ${ENDODDC_ROS_COMPONENTS})
+  find_package(Boost REQUIRED)
+  message(STATUS "endoddc: building the ROS package")
   add_message_files(FILES CompletionStats.msg)
   generate_messages(DEPENDENCIES std_msgs)
   generate_dynamic_reconfigure_options(cfg/Endoddc.cfg)
-  catkin_package(
-    INCLUDE_DIRS include
-    LIBRARIES endoddc_core endoddc_ros
-    CATKIN_DEPENDS message_runtime ${ENDODDC_ROS_COMPONENTS})
+  # No libraries are exported: the core and the adapters are static libraries private to this
+  # package (their users are its executables and its nodelet). What other packages use is the
+  # message, whose generated headers catkin exports itself.
+  catkin_package(CATKIN_DEPENDS message_runtime std_msgs)
+  set(ENDODDC_WITH_TESTS ${CATKIN_ENABLE_TESTING})
+  set(ENDODDC_BIN_DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  set(ENDODDC_SHARE_DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 else()
-  message(STATUS "endoddc: catkin not found, building the ROS-free core only")
-  enable_testing()
+  message(STATUS "endoddc: ENDODDC_BUILD_ROS=OFF, building the ROS-free core only")
+  set(ENDODDC_WITH_TESTS ${ENDODDC_BUILD_TESTS})
+  if(ENDODDC_WITH_TESTS)
+    enable_testing()
+  endif()
+  set(ENDODDC_BIN_DESTINATION bin)
+  set(ENDODDC_SHARE_DESTINATION share/${PROJECT_NAME})
 endif()
 
 include(cmake/EndoddcTargets.cmake)
@@ -120,13 +133,13 @@ endoddc_add_tools()
 # its class header private to it), and the ROS tools, one folder each under src/ros/tools/<tool>/
 # built as the core's tools are (endoddc_<tool> + endoddc_ros_tool_<tool>). ROS headers are visible
 # to these targets only.
-if(catkin_FOUND)
+if(ENDODDC_BUILD_ROS)
   find_package(PCL REQUIRED COMPONENTS common)
   file(GLOB endoddc_ros_sources CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/src/ros/*.cpp")
   add_library(endoddc_ros STATIC ${endoddc_ros_sources})
   target_include_directories(endoddc_ros PUBLIC "${PROJECT_SOURCE_DIR}/include")
   target_include_directories(endoddc_ros SYSTEM PUBLIC "${CATKIN_DEVEL_PREFIX}/include" ${catkin_INCLUDE_DIRS}
-                             ${PCL_INCLUDE_DIRS})
+                             ${Boost_INCLUDE_DIRS} ${PCL_INCLUDE_DIRS})
   target_link_libraries(endoddc_ros PUBLIC endoddc_core ${catkin_LIBRARIES} ${PCL_LIBRARIES})
   endoddc_use_torch(endoddc_ros)
   add_dependencies(endoddc_ros ${PROJECT_NAME}_generate_messages_cpp ${PROJECT_NAME}_gencfg)
@@ -138,27 +151,32 @@ if(catkin_FOUND)
   # The bag evaluator is endoddc_evaluate with another frame source.
   set(ENDODDC_TOOL_evaluate_bag_DEPS endoddc_ros endoddc_tool_evaluate)
   file(GLOB endoddc_ros_tool_dirs LIST_DIRECTORIES true "${PROJECT_SOURCE_DIR}/src/ros/tools/*")
-  set(ENDODDC_ROS_EXECUTABLES "")
   foreach(dir IN LISTS endoddc_ros_tool_dirs)
-    if(NOT IS_DIRECTORY "${dir}")
-      continue()
-    endif()
-    endoddc_add_tool("${dir}" endoddc_ros_tool_ endoddc_ros)
-    get_filename_component(tool "${dir}" NAME)
-    if(TARGET endoddc_${tool})
-      set_target_properties(endoddc_${tool} PROPERTIES
-        RUNTIME_OUTPUT_DIRECTORY "${CATKIN_DEVEL_PREFIX}/lib/${PROJECT_NAME}")
-      list(APPEND ENDODDC_ROS_EXECUTABLES endoddc_${tool})
+    if(IS_DIRECTORY "${dir}")
+      endoddc_add_tool("${dir}" endoddc_ros_tool_ endoddc_ros)
     endif()
   endforeach()
 
   install(TARGETS endoddc_nodelet LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
-  install(TARGETS ${ENDODDC_ROS_EXECUTABLES} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
-  install(DIRECTORY config launch rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+  install(DIRECTORY launch rviz rosdep DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 endif()
 
-if(ENDODDC_BUILD_TESTS)
+# Every executable (the core's tools and the ROS tools), the configurations and the shipped model
+# (also embedded in the pipeline library; a launch file may name the file).
+get_property(ENDODDC_EXECUTABLES GLOBAL PROPERTY ENDODDC_EXECUTABLES)
+install(TARGETS ${ENDODDC_EXECUTABLES} RUNTIME DESTINATION ${ENDODDC_BIN_DESTINATION})
+install(DIRECTORY config models DESTINATION ${ENDODDC_SHARE_DESTINATION})
+
+# Where this build put its executables and (with catkin) its devel space, for the scripts
+# (scripts/build_layout.sh), whatever the layout: a plain build folder or a catkin workspace.
+file(GENERATE OUTPUT "${CMAKE_BINARY_DIR}/endoddc_layout.sh" CONTENT
+"# Written by CMake (endoddc): this build's layout, for scripts/build_layout.sh.
+ENDODDC_TOOLS_DIR='$<TARGET_FILE_DIR:endoddc_evaluate>'
+ENDODDC_DEVEL_SPACE='${CATKIN_DEVEL_PREFIX}'
+")
+
+if(ENDODDC_WITH_TESTS)
   add_subdirectory(test)
 endif()
 if(ENDODDC_BUILD_FUZZERS)

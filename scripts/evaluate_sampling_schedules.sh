@@ -6,7 +6,10 @@
 #   scripts/evaluate_sampling_schedules.sh [OUT]    (after a build; FRAMES=50 test frames)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-bin="${ENDODDC_BIN_DIR:-$root/build/devel/lib/endoddc}"
+# shellcheck source=scripts/build_layout.sh
+source "$root/scripts/build_layout.sh"
+if [ -z "${ENDODDC_BIN_DIR:-}" ]; then endoddc_load_layout "${ENDODDC_BUILD_DIR:-$root/build}"; fi
+bin="${ENDODDC_BIN_DIR:-$ENDODDC_TOOLS_DIR}"
 out="${1:-${TMPDIR:-/tmp}/endoddc_sampling_eval}"
 frames="${FRAMES:-50}"
 mkdir -p "$out"

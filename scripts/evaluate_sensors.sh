@@ -10,7 +10,10 @@
 # tables.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-bin="${ENDODDC_BIN_DIR:-$root/build/devel/lib/endoddc}"
+# shellcheck source=scripts/build_layout.sh
+source "$root/scripts/build_layout.sh"
+if [ -z "${ENDODDC_BIN_DIR:-}" ]; then endoddc_load_layout "${ENDODDC_BUILD_DIR:-$root/build}"; fi
+bin="${ENDODDC_BIN_DIR:-$ENDODDC_TOOLS_DIR}"
 out="${1:?usage: scripts/evaluate_sensors.sh OUT [endoddc_evaluate flags]}"
 shift
 frames="${FRAMES:-50}"

@@ -5,7 +5,10 @@
 #   scripts/evaluate_synthetic_bags.sh [OUT]        (after a build)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-bin="${ENDODDC_BIN_DIR:-$root/build/devel/lib/endoddc}"
+# shellcheck source=scripts/build_layout.sh
+source "$root/scripts/build_layout.sh"
+if [ -z "${ENDODDC_BIN_DIR:-}" ]; then endoddc_load_layout "${ENDODDC_BUILD_DIR:-$root/build}"; fi
+bin="${ENDODDC_BIN_DIR:-$ENDODDC_TOOLS_DIR}"
 out="${1:-${TMPDIR:-/tmp}/endoddc_bag_eval}"
 mkdir -p "$out"
 for settings in default randomized all; do

@@ -32,7 +32,7 @@ export ENDODDC_JOBS="${ENDODDC_JOBS:-$(nproc)}"
   nvidia-smi || true
   "$python" -c 'import torch; print("torch", torch.__version__, "cuda", torch.version.cuda, "cudnn", torch.backends.cudnn.version()); print(torch.cuda.get_device_name(0))' || true
 } >"$out/environment.txt" 2>&1
-tests=(endoddc_cuda_test graphed_inference_test shipped_model_test completion_pipeline_test endoddc_behaviour_test)
+tests=(endoddc_cuda_test endoddc_graphed_inference_test endoddc_shipped_model_test endoddc_completion_pipeline_test endoddc_behaviour_test)
 "$root/scripts/build_cuda_core.sh" --target "${tests[@]}" endoddc_bench 2>&1 | tail -n 5
 build="$ENDODDC_CUDA_BUILD_DIR"
 bin="$build"
@@ -44,7 +44,7 @@ for t in "${tests[@]}"; do
   filter='*_CUDA*'
   # The fixed noise a graph holds, and the pipeline's own CPU tests, against this libtorch.
   [ "$t" = endoddc_behaviour_test ] && filter='*DiffusionNoise*:*OnTheHost*'
-  [ "$t" = completion_pipeline_test ] && filter='*'
+  [ "$t" = endoddc_completion_pipeline_test ] && filter='*'
   echo "== $t ($filter)" >>"$out/cuda_tests.txt"
   "$bin/$t" --gtest_filter="$filter" >>"$out/cuda_tests.txt" 2>&1 || echo "FAILED: $t" | tee -a "$out/cuda_tests.txt"
 done

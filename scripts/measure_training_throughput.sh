@@ -5,7 +5,10 @@
 #   scripts/measure_training_throughput.sh [MODEL_YAML_OR_PRESET] [STEPS]
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-bin="${ENDODDC_BIN_DIR:-$root/build/devel/lib/endoddc}"
+# shellcheck source=scripts/build_layout.sh
+source "$root/scripts/build_layout.sh"
+if [ -z "${ENDODDC_BIN_DIR:-}" ]; then endoddc_load_layout "${ENDODDC_BUILD_DIR:-$root/build}"; fi
+bin="${ENDODDC_BIN_DIR:-$ENDODDC_TOOLS_DIR}"
 model="${1:-$root/config/model/cpu.yaml}"
 steps="${2:-12}"
 work="$(mktemp -d)"

@@ -11,17 +11,21 @@ build="${ENDODDC_BUILD_DIR:-$root/build}"
 # shellcheck source=scripts/ros_session.sh
 source "$root/scripts/ros_session.sh"
 
-if [ ! -x "$build/devel/lib/endoddc/endoddc_node" ] || [ ! -x "$build/devel/lib/endoddc/endoddc_load_test" ]; then
-  echo "build first (scripts/run_tests.sh): $build/devel/lib/endoddc/endoddc_node is missing" >&2
+# shellcheck source=scripts/build_layout.sh
+source "$root/scripts/build_layout.sh"
+endoddc_load_layout "$build"
+bin="$ENDODDC_TOOLS_DIR"
+if [ ! -x "$bin/endoddc_node" ] || [ ! -x "$bin/endoddc_load_test" ]; then
+  echo "build first (scripts/run_tests.sh): $bin/endoddc_node is missing" >&2
   exit 1
 fi
 out="$build/overload"
 mkdir -p "$out"
 ros_session_start "$build"
-ros_session_spawn "$build/devel/lib/endoddc/endoddc_node" _config_file:="$root/config/endoddc.yaml" \
+ros_session_spawn "$bin/endoddc_node" _config_file:="$root/config/endoddc.yaml" \
   >"$out/node.log" 2>&1
 node_pid=$ros_session_last_pid
-"$build/devel/lib/endoddc/endoddc_load_test" --duration "${ENDODDC_OVERLOAD_S:-300}" --pid "$node_pid" --out "$out/report.json" "$@"
+"$bin/endoddc_load_test" --duration "${ENDODDC_OVERLOAD_S:-300}" --pid "$node_pid" --out "$out/report.json" "$@"
 if ! kill -0 "$node_pid" 2>/dev/null; then
   echo "the node died during the run (see $out/node.log)" >&2
   exit 1

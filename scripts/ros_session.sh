@@ -13,10 +13,23 @@ ros_session_start() {
   local nounset=0
   [[ $- == *u* ]] && nounset=1
   set +u
+  # shellcheck source=scripts/build_layout.sh
+  source "$(dirname "${BASH_SOURCE[0]}")/build_layout.sh"
+  endoddc_load_layout "$build" || return 1
+  if [ -z "$ENDODDC_DEVEL_SPACE" ]; then
+    echo "endoddc: $build was built without catkin (ENDODDC_BUILD_ROS=OFF): it has no ROS nodes" >&2
+    return 1
+  fi
   # shellcheck disable=SC1091
-  source "$build/devel/setup.bash"
+  source "$ENDODDC_DEVEL_SPACE/setup.bash"
   [ "$nounset" = 1 ] && set -u
-  export ROS_HOME="${ROS_HOME:-$build/ros_home}"
+  ros_session_start_sourced "${ROS_HOME:-$build/ros_home}"
+}
+
+# The same for an environment already sourced (an install space's setup.bash): a roscore on a free
+# port, its log under ROS_HOME_DIR.
+ros_session_start_sourced() {
+  export ROS_HOME="$1"
   mkdir -p "$ROS_HOME"
   local port
   port="$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"

@@ -12,7 +12,10 @@
 # Training runs one thread each, two at a time.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-bin="${ENDODDC_BIN_DIR:-$root/build/devel/lib/endoddc}"
+# shellcheck source=scripts/build_layout.sh
+source "$root/scripts/build_layout.sh"
+if [ -z "${ENDODDC_BIN_DIR:-}" ]; then endoddc_load_layout "${ENDODDC_BUILD_DIR:-$root/build}"; fi
+bin="${ENDODDC_BIN_DIR:-$ENDODDC_TOOLS_DIR}"
 out="${1:?usage: scripts/run_ablation.sh OUT [STEPS]}"
 steps="${2:-750}"
 start="${START_WEIGHTS:-$out/start.safetensors}"

@@ -32,7 +32,10 @@ if $do_build; then
     -DPython3_EXECUTABLE=/usr/bin/python3 ${ENDODDC_CMAKE_ARGS:-} >/dev/null
   cmake --build "$build" -j "$(nproc)" --target endoddc_nodelet endoddc_synth_bag endoddc_evaluate_bag
 fi
-bin="$build/devel/lib/endoddc"
+# shellcheck source=scripts/build_layout.sh
+source "$root/scripts/build_layout.sh"
+endoddc_load_layout "$build"
+bin="$ENDODDC_TOOLS_DIR"
 out="${ENDODDC_DEMO_OUT:-$build/demo}"
 rm -rf "$out"
 mkdir -p "$out"

@@ -7,7 +7,10 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${ENDODDC_BUILD_DIR:-$root/build}"
 shot="${1:-$root/docs/rviz.png}"
-bin="$build/devel/lib/endoddc"
+# shellcheck source=scripts/build_layout.sh
+source "$root/scripts/build_layout.sh"
+endoddc_load_layout "$build"
+bin="$ENDODDC_TOOLS_DIR"
 [ -x "$bin/endoddc_synth_bag" ] || { echo "build first (scripts/run_tests.sh)" >&2; exit 1; }
 
 missing=()

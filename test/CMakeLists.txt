@@ -1,5 +1,40 @@
-# Every test/<component>/<unit>_test.cpp is one gtest executable and one CTest entry.
+# Every test/<component>/<unit>_test.cpp is one gtest executable, endoddc_<unit>_test. With catkin
+# each test is registered as catkin registers its own (catkin_run_tests_target: a `run_tests` target
+# writing a JUnit file under CATKIN_TEST_RESULTS_DIR, and a CTest entry _ctest_endoddc_<type>_<name>),
+# so `catkin_make run_tests`, `catkin_test_results` and ctest all see the same tests; the test
+# executables are built by the `tests` target (catkin_make tests, run_tests), not by `all`.
 find_package(GTest REQUIRED)
+if(NOT TARGET tests)
+  add_custom_target(tests)
+endif()
+set(ENDODDC_JUNIT_WRAPPER "${CMAKE_CURRENT_SOURCE_DIR}/support/run_as_junit.sh")
+
+# endoddc_register_test(<type> <name> <command...>): one test, a gtest binary (type gtest, which
+# writes its own JUnit file) or a command judged by its exit status (type script). Sets
+# ENDODDC_CTEST_NAME in the caller to the CTest entry's name.
+function(endoddc_register_test type name)
+  set(command ${ARGN})
+  if(ENDODDC_BUILD_ROS)
+    set(results "${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/${type}-${name}.xml")
+    if(type STREQUAL "gtest")
+      list(APPEND command "--gtest_output=xml:${results}")
+    else()
+      set(command bash "${ENDODDC_JUNIT_WRAPPER}" ${name} "${results}" ${command})
+    endif()
+    # run_tests.py runs the command through a shell: every word is quoted.
+    set(shell_command "")
+    foreach(word IN LISTS command)
+      string(APPEND shell_command " '${word}'")
+    endforeach()
+    catkin_run_tests_target(${type} ${name} ${type}-${name}.xml COMMAND "${shell_command}"
+                            WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
+    set(ENDODDC_CTEST_NAME _ctest_${PROJECT_NAME}_${type}_${name} PARENT_SCOPE)
+  else()
+    add_test(NAME ${name} COMMAND ${command} WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
+    set(ENDODDC_CTEST_NAME ${name} PARENT_SCOPE)
+  endif()
+endfunction()
+
 
 file(GLOB support_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp")
 add_library(endoddc_test_support STATIC ${support_sources})
@@ -17,7 +52,13 @@ endoddc_use_torch(endoddc_test_support)
 
 file(GLOB_RECURSE test_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp")
 foreach(source IN LISTS test_sources)
-  get_filename_component(name "${source}" NAME_WE)
+  get_filename_component(unit "${source}" NAME_WE)
+  # Named after the package (endoddc_<unit>), as catkin's targets share one namespace.
+  if(unit MATCHES "^${PROJECT_NAME}_")
+    set(name ${unit})
+  else()
+    set(name ${PROJECT_NAME}_${unit})
+  endif()
   # test/<component>/<unit>_test.cpp links endoddc_core_<component> (and what it depends on).
   file(RELATIVE_PATH rel "${CMAKE_CURRENT_SOURCE_DIR}" "${source}")
   get_filename_component(folder "${rel}" DIRECTORY)
@@ -25,7 +66,8 @@ foreach(source IN LISTS test_sources)
   if(folder MATCHES "^rostest" OR (folder MATCHES "^ros(/|$)" AND NOT TARGET endoddc_ros))
     continue()
   endif()
-  add_executable(${name} "${source}")
+  add_executable(${name} EXCLUDE_FROM_ALL "${source}")
+  add_dependencies(tests ${name})
   # test/tools/<tool>/*_test.cpp links the tool's library, test/ros/tools/<tool>/ the ROS tool's.
   set(tool_library "")
   if(folder MATCHES "^tools/(.+)$")
@@ -45,61 +87,66 @@ foreach(source IN LISTS test_sources)
   # Rendered frames are every floor's test fixture, so the renderer is linked to every test.
   target_link_libraries(${name} PRIVATE ${component} endoddc_core_synthetic endoddc_test_support GTest::gtest_main)
   endoddc_use_torch(${name})
-  add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
+  endoddc_register_test(gtest ${name} "$<TARGET_FILE:${name}>")
   # One intra-op thread: on 2 shared cores OpenMP's spinning workers make small tensors many times
   # slower, and the parity tests are small.
-  set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
+  set_tests_properties(${ENDODDC_CTEST_NAME} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
 endforeach()
 
 # The command-line list of the paper preset equals the reference list (first two columns).
 if(TARGET endoddc_convert)
-  add_test(NAME convert_list_parameters_cli
-    COMMAND bash -c "diff <(\"$<TARGET_FILE:endoddc_convert>\" --list-parameters --preset paper) <(cut -f1,2 \"${ENDODDC_SHARED_DIR}/reference/endoddc_state_dict.tsv\")")
+  endoddc_register_test(script convert_list_parameters_matches_reference bash -c
+    "diff <(\"$0\" --list-parameters --preset paper) <(cut -f1,2 \"$1\")"
+    "$<TARGET_FILE:endoddc_convert>" "${ENDODDC_SHARED_DIR}/reference/endoddc_state_dict.tsv")
 endif()
 
 # The layering check passes on this tree and rejects an upward include (diffusion naming model/).
 get_property(endoddc_layers GLOBAL PROPERTY ENDODDC_LAYERS)
-string(REPLACE ";" "\\;" endoddc_layers_arg "${endoddc_layers}")
-add_test(NAME layering_check_passes_on_the_tree
-  COMMAND ${CMAKE_COMMAND} "-DROOT=${PROJECT_SOURCE_DIR}" "-DLAYERS=${endoddc_layers_arg}"
-          -P "${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake")
-add_test(NAME layering_check_rejects_an_upward_include
-  COMMAND bash -c "set -e; tree=\$(mktemp -d); trap 'rm -rf \"\$tree\"' EXIT
-    mkdir -p \"\$tree/include/endoddc/diffusion\" \"\$tree/src/core/model\"
-    printf '#include \"endoddc/model/model_options.h\"\\n' > \"\$tree/include/endoddc/diffusion/bad.h\"
-    printf '#include \"endoddc/diffusion/bad.h\"\\n' > \"\$tree/src/core/model/fine.cpp\"
-    if out=\$(\"${CMAKE_COMMAND}\" -DROOT=\"\$tree\" '-DLAYERS=${endoddc_layers_arg}' -P '${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake' 2>&1); then
-      echo 'the check accepted an upward include'; exit 1; fi
-    echo \"\$out\" | grep -q 'include/endoddc/diffusion/bad.h: includes endoddc/model/'
-    if echo \"\$out\" | grep -q 'fine.cpp'; then echo 'a legal include was reported'; exit 1; fi")
+list(JOIN endoddc_layers " " endoddc_layers_arg)
+endoddc_register_test(script layering_check_passes_on_the_tree ${CMAKE_COMMAND} "-DROOT=${PROJECT_SOURCE_DIR}"
+  "-DLAYERS=${endoddc_layers_arg}" -P "${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake")
+endoddc_register_test(script layering_check_rejects_an_upward_include bash
+  "${CMAKE_CURRENT_SOURCE_DIR}/layering/rejects_an_upward_include.sh" ${CMAKE_COMMAND}
+  "${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake" "${endoddc_layers_arg}")
 
-# rostest integration tests (test/rostest/<name>.test + its test node <name>_rostest.cpp): a CTest
-# entry each, judged by rostest's exit status (not by `make run_tests`).
+if(ENDODDC_BUILD_ROS)
+  # package.xml, rosdep/endoddc.yaml and scripts/install_deps.sh agree with what CMake finds.
+  list(JOIN ENDODDC_ROS_COMPONENTS " " endoddc_components_text)
+  endoddc_register_test(script dependencies_match_package_xml bash
+    "${CMAKE_CURRENT_SOURCE_DIR}/package/dependencies_match_package_xml.sh" "${PROJECT_SOURCE_DIR}"
+    "${endoddc_components_text}")
+  # launch/endoddc.launch's arguments set a parameter only when given (roslaunch, no master).
+  endoddc_register_test(script launch_arguments_override_only_when_given bash
+    "${CMAKE_CURRENT_SOURCE_DIR}/launch/launch_arguments.sh" "${PROJECT_SOURCE_DIR}/launch")
+endif()
+
+# rostest integration tests (test/rostest/<name>.test + its test node endoddc_<name>_rostest, from
+# <name>_rostest.cpp), registered with add_rostest: rostest's summary must exist and report no
+# failure or error.
 if(TARGET endoddc_nodelet)
+  find_package(rostest REQUIRED)
   file(GLOB rostest_launches CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/rostest/*.test")
   foreach(launch IN LISTS rostest_launches)
     get_filename_component(name "${launch}" NAME_WE)
-    set(node ${name}_rostest)
-    add_executable(${node} "${CMAKE_CURRENT_SOURCE_DIR}/rostest/${node}.cpp")
+    set(node ${PROJECT_NAME}_${name}_rostest)
+    add_executable(${node} EXCLUDE_FROM_ALL "${CMAKE_CURRENT_SOURCE_DIR}/rostest/${name}_rostest.cpp")
+    add_dependencies(tests ${node})
     target_link_libraries(${node} PRIVATE endoddc_ros endoddc_test_support GTest::gtest)
     endoddc_use_torch(${node})
-    set_target_properties(${node} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CATKIN_DEVEL_PREFIX}/lib/${PROJECT_NAME}")
     add_dependencies(${node} endoddc_nodelet)
-    # rostest's own exit status is not enough (a killed run can exit 0): the run must also leave
-    # its result file, and catkin_test_results must find no failure or error in it.
-    set(results "${CMAKE_BINARY_DIR}/rostest_results/${name}")
-    add_test(NAME ${node}
-      COMMAND bash -c "source '${CATKIN_DEVEL_PREFIX}/setup.bash' && export ROS_HOME='${CMAKE_BINARY_DIR}/ros_home' \
-        && rm -rf '${results}' && export ROS_TEST_RESULTS_DIR='${results}' && rostest --text '${launch}' \
-        && test -s '${results}/${PROJECT_NAME}/rosunit-${node}.xml' && catkin_test_results '${results}'")
+    add_rostest(${launch} DEPENDENCIES ${node} endoddc_nodelet)
+    file(RELATIVE_PATH rostest_name "${PROJECT_SOURCE_DIR}" "${launch}")
+    string(REPLACE "/" "_" rostest_name "${rostest_name}")
+    set_tests_properties(_ctest_${PROJECT_NAME}_rostest_${rostest_name} PROPERTIES
+      ENVIRONMENT "ROS_HOME=${CMAKE_BINARY_DIR}/ros_home" TIMEOUT 900)
   endforeach()
 endif()
 
 # The README's first command at a reduced size: a 12-frame bag replayed through the nodelet,
 # recorded, evaluated against its ground truth; fails on a missing output or a lost comparison.
 if(TARGET endoddc_evaluate_bag AND TARGET endoddc_nodelet)
-  add_test(NAME run_demo_reduced
-    COMMAND bash -c "ENDODDC_BUILD_DIR='${CMAKE_BINARY_DIR}' ENDODDC_DEMO_OUT='${CMAKE_BINARY_DIR}/demo_test' \
-      ENDODDC_DEMO_FRAMES=12 '${PROJECT_SOURCE_DIR}/scripts/run_demo.sh' --no-build")
-  set_tests_properties(run_demo_reduced PROPERTIES TIMEOUT 600)
+  endoddc_register_test(script run_demo_reduced env "ENDODDC_BUILD_DIR=${CMAKE_BINARY_DIR}"
+    "ENDODDC_DEMO_OUT=${CMAKE_BINARY_DIR}/demo_test" ENDODDC_DEMO_FRAMES=12
+    bash "${PROJECT_SOURCE_DIR}/scripts/run_demo.sh" --no-build)
+  set_tests_properties(${ENDODDC_CTEST_NAME} PROPERTIES TIMEOUT 600)
 endif()

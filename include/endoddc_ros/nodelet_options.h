@@ -5,7 +5,9 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
+#include <vector>
 
 #include "endoddc/io/options_document.h"
 #include "endoddc/pipeline/completion_pipeline.h"
@@ -94,5 +96,36 @@ NodeletOptions nodelet_options_from_string(const std::string& document, const st
 /// The same for a file. Throws endoddc::io::ConfigError when it cannot be read.
 NodeletOptions load_nodelet_options(const std::string& path);
 std::string nodelet_options_to_json(const NodeletOptions& options);
+
+/// The nodelet's private ROS parameters. ~config_file names the document above; the others
+/// override its keys one by one (launch/endoddc.launch sets each only when its argument is given),
+/// and the transports choose image_transport's plugin per input, as depth_image_proc's do.
+namespace ros_parameter {
+inline constexpr char kConfigFile[] = "config_file";
+inline constexpr char kWeights[] = "weights";            ///< pipeline.weights
+inline constexpr char kModel[] = "model";                ///< pipeline.model
+inline constexpr char kDevice[] = "device";              ///< pipeline.device
+inline constexpr char kAllowCpuFallback[] = "allow_cpu_fallback";  ///< pipeline.allow_cpu_fallback
+inline constexpr char kSparseInput[] = "sparse_input";   ///< sparse_input
+inline constexpr char kSyncExact[] = "sync/exact";       ///< sync.exact
+inline constexpr char kCloud[] = "cloud";                ///< output.* (also dynamic_reconfigure's knobs)
+inline constexpr char kDepthMm[] = "depth_mm";
+inline constexpr char kCloudOrganized[] = "cloud_organized";
+inline constexpr char kCloudStride[] = "cloud_stride";
+inline constexpr char kClipMinM[] = "clip_min_m";
+inline constexpr char kClipMaxM[] = "clip_max_m";
+inline constexpr char kImageTransport[] = "image_transport";        ///< the colour image's (default raw)
+inline constexpr char kDepthImageTransport[] = "depth_image_transport";  ///< the sparse depth image's
+}  // namespace ros_parameter
+/// Every name of ros_parameter, in its order (the README's parameter table is checked against it).
+const std::vector<std::string>& nodelet_ros_parameter_names();
+
+/// The weights file as the nodelet opens it. Absolute paths are kept; `package://<pkg>/<path>` and
+/// `$(find <pkg>)/<path>` are resolved with `package_path` (ros::package::getPath in the nodelet:
+/// "" for an unknown package); "" stays "" (the shipped model or ~model). A relative path throws
+/// io::ConfigError saying why: the nodelet runs in its manager's working directory (ROS_HOME under
+/// roslaunch), not the user's, so a relative file would be looked for in the wrong place.
+std::string resolve_weights_path(const std::string& path,
+                                 const std::function<std::string(const std::string&)>& package_path);
 
 }  // namespace endoddc_ros

@@ -1,5 +1,7 @@
 #include "endoddc_ros/nodelet_options.h"
 
+#include <regex>
+
 #include "endoddc/io/config_error.h"
 
 namespace endoddc_ros {
@@ -57,6 +59,38 @@ NodeletOptions load_nodelet_options(const std::string& path) {
 
 std::string nodelet_options_to_json(const NodeletOptions& options) {
   return endoddc::io::write_options(options).dump();
+}
+
+const std::vector<std::string>& nodelet_ros_parameter_names() {
+  namespace p = ros_parameter;
+  static const std::vector<std::string> names = {
+      p::kConfigFile, p::kWeights,  p::kModel,           p::kDevice,       p::kAllowCpuFallback,
+      p::kSparseInput, p::kSyncExact, p::kCloud,         p::kDepthMm,      p::kCloudOrganized,
+      p::kCloudStride, p::kClipMinM,  p::kClipMaxM,      p::kImageTransport, p::kDepthImageTransport};
+  return names;
+}
+
+std::string resolve_weights_path(const std::string& path,
+                                 const std::function<std::string(const std::string&)>& package_path) {
+  if (path.empty() || path.front() == '/') return path;
+  // package://<pkg>/<path> (as URDF and rviz write it) and $(find <pkg>)/<path> (as a launch file
+  // writes it; roslaunch resolves it there, a YAML file leaves it to us).
+  static const std::regex package_url(R"(^package://([^/]+)(/.*)?$)");
+  static const std::regex find_call(R"(^\$\(find ([^)\s]+)\)(/.*)?$)");
+  std::smatch m;
+  if (std::regex_match(path, m, package_url) || std::regex_match(path, m, find_call)) {
+    const std::string package = m[1].str();
+    const std::string folder = package_path(package);
+    if (folder.empty()) {
+      throw endoddc::io::ConfigError("weights '" + path + "': no ROS package '" + package +
+                                     "' on ROS_PACKAGE_PATH (source the workspace that has it)");
+    }
+    return folder + m[2].str();
+  }
+  throw endoddc::io::ConfigError(
+      "weights '" + path + "' is a relative path: the nodelet runs in its manager's working directory (ROS_HOME "
+      "under roslaunch), not yours, so give an absolute path, package://<package>/<path> or "
+      "$(find <package>)/<path>");
 }
 
 }  // namespace endoddc_ros

@@ -3,9 +3,11 @@
 // dropped while good ones are still served; the point-cloud input through a static TF giving the
 // image input's depth; depth_image_proc's cloud from our depth equal to our own cloud (with the
 // rectified camera in P and a different raw one in K); the
-// diffusion-schedule knob; and a nodelet unloaded while it completes a frame.
+// diffusion-schedule knob; a nodelet unloaded while it completes a frame; a cloud that waits for
+// its late transform; and inputs that follow the outputs' subscribers both ways.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <functional>
@@ -86,6 +88,17 @@ class NodeletHarness {
     info_ = nh_.advertise<sensor_msgs::CameraInfo>("rgb/camera_info", 10);
     sparse_ = nh_.advertise<sensor_msgs::Image>("sparse_depth/image_rect", 10);
     cloud_ = nh_.advertise<sensor_msgs::PointCloud2>("sparse_points", 10);
+    subscribe_outputs();
+    diagnostics_sub_ = nh_.subscribe<diagnostic_msgs::DiagnosticArray>(
+        "/diagnostics", 50, [this](const diagnostic_msgs::DiagnosticArrayConstPtr& m) {
+          std::lock_guard<std::mutex> lock(mutex_);
+          for (const auto& status : m->status) diagnostics_[status.name] = status;
+        });
+    tf_.sendTransform(endoddc_ros::tof_transform(kMount, ros::Time::now()));
+  }
+
+  // Every output of every nodelet (and depth_image_proc's cloud of ours).
+  void subscribe_outputs() {
     keep<sensor_msgs::Image>("dense_depth/image_rect", depth_);
     keep<sensor_msgs::CameraInfo>("dense_depth/camera_info", depth_info_);
     keep<sensor_msgs::PointCloud2>("dense_depth/points", dense_cloud_);
@@ -94,12 +107,20 @@ class NodeletHarness {
     keep<endoddc::CompletionStats>("endoddc_points/stats", points_stats_);
     keep<sensor_msgs::PointCloud2>("depth_image_proc/points", dip_cloud_);
     keep<endoddc::CompletionStats>("endoddc_broken/stats", broken_stats_);
-    subscribers_.push_back(nh_.subscribe<diagnostic_msgs::DiagnosticArray>(
-        "/diagnostics", 50, [this](const diagnostic_msgs::DiagnosticArrayConstPtr& m) {
-          std::lock_guard<std::mutex> lock(mutex_);
-          for (const auto& status : m->status) diagnostics_[status.name] = status;
-        }));
-    tf_.sendTransform(endoddc_ros::tof_transform(kMount, ros::Time::now()));
+  }
+  void unsubscribe_outputs() { subscribers_.clear(); }
+
+  // How many subscribers each input has (the manager's nodelets share one connection per topic).
+  std::array<uint32_t, 4> input_subscribers() const {
+    return {colour_.getNumSubscribers(), info_.getNumSubscribers(), sparse_.getNumSubscribers(),
+            cloud_.getNumSubscribers()};
+  }
+
+  // A static transform under another name for the ToF frame (published when the test says so).
+  void send_tof_alias(const std::string& child_frame) {
+    auto t = endoddc_ros::tof_transform(kMount, ros::Time::now());
+    t.child_frame_id = child_frame;
+    tf_.sendTransform(t);
   }
 
   // Spins until `done` holds or `timeout_s` passes; returns `done()`.
@@ -159,6 +180,7 @@ class NodeletHarness {
   ros::Publisher colour_, info_, sparse_, cloud_;
   bool settled_ = false;
   std::vector<ros::Subscriber> subscribers_;
+  ros::Subscriber diagnostics_sub_;
   tf2_ros::StaticTransformBroadcaster tf_;
 };
 
@@ -273,14 +295,20 @@ TEST(DepthCompletionNodelet, BadFramesAreDroppedAndGoodOnesStillServed) {
   });
   const int synced_bad = bad;
   bad_frame([](TestFrame&) {}, /*with_info=*/false);     // no CameraInfo: never a frame
-  bad_frame([](TestFrame& f) { f.cloud.header.frame_id = "nowhere"; });  // a cloud without TF
+  // A cloud whose frame has no transform waits in tf2's filter and never becomes a frame; the
+  // frames after it are served.
+  auto nowhere = make_frame(0, next_stamp += 0.1);
+  nowhere.cloud.header.frame_id = "nowhere";
+  harness->send(nowhere);
+  pause();
   good_frame(4);
   good_frame(5);
+  EXPECT_FALSE(harness->points_depth_.count(nowhere.colour.header.stamp)) << "a cloud without a transform was completed";
   const auto& last = *harness->stats_.rbegin()->second;
   // Every synchronised bad frame was rejected (the one without CameraInfo never synchronised).
   EXPECT_GE(last.frames_rejected - rejected_before, static_cast<uint64_t>(synced_bad));
   const auto& points_last = *harness->points_stats_.rbegin()->second;
-  EXPECT_GT(points_last.frames_rejected, points_rejected_before);  // the cloud without TF among them
+  EXPECT_GT(points_last.frames_rejected, points_rejected_before);  // the bad images, also seen by it
   EXPECT_EQ(good, 3);
 }
 
@@ -417,6 +445,47 @@ TEST(DepthCompletionNodelet, UnloadingWhileAFrameIsInFlightIsClean) {
   again.request.name = "/endoddc_broken";
   const bool called_again = ros::service::call("/manager/unload_nodelet", again);
   EXPECT_FALSE(called_again && again.response.success);
+}
+
+// A cloud whose transform comes after it is held, not dropped, and no callback waits for it: the
+// cloud nodelet completes the frame once tf2 knows the transform, while the image nodelet serves
+// the same frame at once.
+TEST(DepthCompletionNodelet, ACloudWaitsForALateTransformWithoutBlocking) {
+  ASSERT_TRUE(harness->connected());
+  auto f = make_frame(20, next_stamp += 0.1);
+  f.cloud.header.frame_id = "tof_late";
+  harness->send(f);
+  const auto t = f.colour.header.stamp;
+  ASSERT_TRUE(harness->wait([&] { return harness->depth_.count(t) > 0; }, 60.0)) << "the image nodelet did not serve";
+  harness->wait([] { return false; }, 1.0);
+  {
+    std::lock_guard<std::mutex> lock(harness->mutex_);
+    EXPECT_FALSE(harness->points_depth_.count(t)) << "completed before its transform existed";
+  }
+  harness->send_tof_alias("tof_late");
+  ASSERT_TRUE(harness->wait([&] { return harness->points_depth_.count(t) > 0; }, 60.0))
+      << "the cloud was dropped instead of waiting for its transform";
+  const auto via_points = endoddc_ros::sparse_depth_mm_from_image(*harness->points_depth_.at(t));
+  const auto via_image = endoddc_ros::sparse_depth_mm_from_image(*harness->depth_.at(t));
+  EXPECT_LT((via_points - via_image).abs().max().item<double>(), 0.1);
+}
+
+// Lazy both ways: with no subscriber on any output every nodelet leaves its inputs; a new
+// subscriber brings the inputs, and the depth, back.
+TEST(DepthCompletionNodelet, InputsFollowTheOutputsSubscribersBothWays) {
+  ASSERT_TRUE(harness->connected());
+  harness->unsubscribe_outputs();
+  const bool left = harness->wait([] {
+    const auto n = harness->input_subscribers();
+    return n[0] == 0 && n[1] == 0 && n[2] == 0 && n[3] == 0;
+  }, 30.0);
+  const auto n = harness->input_subscribers();
+  ASSERT_TRUE(left) << "inputs still subscribed with no output subscriber: colour " << n[0] << ", camera_info " << n[1]
+                    << ", sparse depth " << n[2] << ", sparse points " << n[3];
+  harness->subscribe_outputs();
+  ASSERT_TRUE(harness->connected()) << "the inputs were not subscribed again";
+  harness->wait([] { return false; }, 3.0);  // every nodelet's subscription, not only the first
+  ASSERT_TRUE(send_and_wait(make_frame(21, next_stamp += 0.1))) << "no depth after subscribing again";
 }
 
 int main(int argc, char** argv) {

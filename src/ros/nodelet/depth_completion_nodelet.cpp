@@ -7,6 +7,7 @@
 #include <boost/bind/bind.hpp>
 #include <pcl_conversions/pcl_conversions.h>
 #include <pluginlib/class_list_macros.hpp>
+#include <ros/package.h>
 #include <tf2/exceptions.h>
 
 #include "endoddc/eval/latency_stats.h"
@@ -34,34 +35,36 @@ DepthCompletionNodelet::~DepthCompletionNodelet() {
 }
 
 NodeletOptions DepthCompletionNodelet::read_options() {
+  namespace p = ros_parameter;
   ros::NodeHandle& pnh = getPrivateNodeHandle();
   std::string config_file;
-  pnh.param<std::string>("config_file", config_file, "");
+  pnh.param<std::string>(p::kConfigFile, config_file, "");
   NodeletOptions options = config_file.empty() ? NodeletOptions{} : load_nodelet_options(config_file);
-  // Launch-file arguments override the file (empty = keep it).
+  // Single parameters override the file's keys; an absent (or empty) one keeps them.
   auto override_string = [&](const char* name, std::string& field) {
     std::string value;
     if (pnh.getParam(name, value) && !value.empty()) field = value;
   };
-  override_string("weights", options.pipeline.weights);
-  override_string("model", options.pipeline.model);
-  override_string("device", options.pipeline.device);
+  override_string(p::kWeights, options.pipeline.weights);
+  override_string(p::kModel, options.pipeline.model);
+  override_string(p::kDevice, options.pipeline.device);
   std::string sparse_input;
-  if (pnh.getParam("sparse_input", sparse_input) && !sparse_input.empty()) {
+  if (pnh.getParam(p::kSparseInput, sparse_input) && !sparse_input.empty()) {
     options.sparse_input = parse_sparse_input(sparse_input);
   }
   bool flag = false;
-  if (pnh.getParam("allow_cpu_fallback", flag)) options.pipeline.allow_cpu_fallback = flag;
-  if (pnh.getParam("sync/exact", flag)) options.sync.exact = flag;
+  if (pnh.getParam(p::kAllowCpuFallback, flag)) options.pipeline.allow_cpu_fallback = flag;
+  if (pnh.getParam(p::kSyncExact, flag)) options.sync.exact = flag;
   // The output options may also come one by one (the names of dynamic_reconfigure's knobs).
-  if (pnh.getParam("cloud", flag)) options.output.cloud = flag;
-  if (pnh.getParam("depth_mm", flag)) options.output.depth_mm = flag;
-  if (pnh.getParam("cloud_organized", flag)) options.output.cloud_organized = flag;
+  if (pnh.getParam(p::kCloud, flag)) options.output.cloud = flag;
+  if (pnh.getParam(p::kDepthMm, flag)) options.output.depth_mm = flag;
+  if (pnh.getParam(p::kCloudOrganized, flag)) options.output.cloud_organized = flag;
   int stride = 0;
-  if (pnh.getParam("cloud_stride", stride)) options.output.cloud_stride = stride;
-  pnh.getParam("clip_min_m", options.output.clip_min_m);
-  pnh.getParam("clip_max_m", options.output.clip_max_m);
+  if (pnh.getParam(p::kCloudStride, stride)) options.output.cloud_stride = stride;
+  pnh.getParam(p::kClipMinM, options.output.clip_min_m);
+  pnh.getParam(p::kClipMaxM, options.output.clip_max_m);
   try {
+    options.pipeline.weights = resolve_weights_path(options.pipeline.weights, ros::package::getPath);
     options.validate();
   } catch (const endoddc::io::ConfigError& e) {
     throw endoddc::io::ConfigError((config_file.empty() ? std::string("parameters") : config_file) + ": " + e.what());
@@ -104,9 +107,6 @@ void DepthCompletionNodelet::onInit() {
   cloud_pub_ = nh.advertise<Cloud>("dense_depth/points", 1, status, status);
   stats_pub_ = pnh.advertise<endoddc::CompletionStats>("stats", 10, status, status);
 
-  tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
-  tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, nh);
-
   const auto queue = static_cast<uint32_t>(options_.sync.queue_size);
   using namespace boost::placeholders;
   if (options_.sparse_input == SparseInput::kImage) {
@@ -118,11 +118,26 @@ void DepthCompletionNodelet::onInit() {
       approx_image_sync_->registerCallback(boost::bind(&DepthCompletionNodelet::on_sparse_image, this, _1, _2, _3));
     }
   } else {
+    // Clouds wait in tf2's message filter until their transform into the camera's frame is known
+    // (no callback blocks on a lookup); its target is the CameraInfo's frame, taken from the
+    // stream. The listener exists only for this input.
+    tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
+    tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, nh);
+    cloud_tf_filter_ = std::make_unique<tf2_ros::MessageFilter<Cloud>>(sparse_cloud_sub_, *tf_buffer_, "", queue, nh);
+    cloud_tf_filter_->registerFailureCallback(
+        [this](const CloudConstPtr& cloud, tf2_ros::filter_failure_reasons::FilterFailureReason reason) {
+          reject("no transform from the sparse cloud's frame '" + cloud->header.frame_id + "' to '" + camera_frame() +
+                 "' at its stamp " + std::to_string(cloud->header.stamp.toSec()) + " (" +
+                 (reason == tf2_ros::filter_failure_reasons::EmptyFrameID ? "empty frame_id" :
+                  reason == tf2_ros::filter_failure_reasons::OutTheBack ? "older than the transforms tf2 keeps" :
+                  "it did not arrive while newer clouds queued") + ")");
+        });
+    info_sub_.registerCallback(boost::bind(&DepthCompletionNodelet::on_camera_info, this, _1));
     if (options_.sync.exact) {
-      exact_cloud_sync_ = std::make_unique<Sync<ExactCloud>>(ExactCloud(queue), colour_sub_, info_sub_, sparse_cloud_sub_);
+      exact_cloud_sync_ = std::make_unique<Sync<ExactCloud>>(ExactCloud(queue), colour_sub_, info_sub_, *cloud_tf_filter_);
       exact_cloud_sync_->registerCallback(boost::bind(&DepthCompletionNodelet::on_sparse_cloud, this, _1, _2, _3));
     } else {
-      approx_cloud_sync_ = std::make_unique<Sync<ApproxCloud>>(ApproxCloud(queue), colour_sub_, info_sub_, sparse_cloud_sub_);
+      approx_cloud_sync_ = std::make_unique<Sync<ApproxCloud>>(ApproxCloud(queue), colour_sub_, info_sub_, *cloud_tf_filter_);
       approx_cloud_sync_->registerCallback(boost::bind(&DepthCompletionNodelet::on_sparse_cloud, this, _1, _2, _3));
     }
   }
@@ -168,11 +183,16 @@ void DepthCompletionNodelet::update_subscriptions() {
 void DepthCompletionNodelet::subscribe() {
   ros::NodeHandle& nh = getNodeHandle();
   const auto queue = static_cast<uint32_t>(options_.sync.queue_size);
-  const image_transport::TransportHints hints("raw", ros::TransportHints(), getPrivateNodeHandle());
-  colour_sub_.subscribe(*transport_, "rgb/image_rect_color", queue, hints);
+  // One transport hint per image input (~image_transport, ~depth_image_transport): a compressed
+  // colour stream and a raw (or compressedDepth) depth stream are the usual pair.
+  const image_transport::TransportHints colour_hints("raw", ros::TransportHints(), getPrivateNodeHandle(),
+                                                     ros_parameter::kImageTransport);
+  const image_transport::TransportHints depth_hints("raw", ros::TransportHints(), getPrivateNodeHandle(),
+                                                    ros_parameter::kDepthImageTransport);
+  colour_sub_.subscribe(*transport_, "rgb/image_rect_color", queue, colour_hints);
   info_sub_.subscribe(nh, "rgb/camera_info", queue);
   if (options_.sparse_input == SparseInput::kImage) {
-    sparse_image_sub_.subscribe(*transport_, "sparse_depth/image_rect", queue, hints);
+    sparse_image_sub_.subscribe(*transport_, "sparse_depth/image_rect", queue, depth_hints);
   } else {
     sparse_cloud_sub_.subscribe(nh, "sparse_points", queue);
   }
@@ -216,19 +236,33 @@ void DepthCompletionNodelet::on_sparse_cloud(const sensor_msgs::ImageConstPtr& c
                                              const sensor_msgs::PointCloud2ConstPtr& cloud) {
   try {
     const auto checks = frame_checks();
+    // The filter let the cloud through once this transform was known: no waiting here. At the
+    // cloud's stamp, when its points were measured.
     geometry_msgs::TransformStamped camera_from_cloud;
     try {
       camera_from_cloud = tf_buffer_->lookupTransform(colour->header.frame_id, cloud->header.frame_id,
-                                                      colour->header.stamp, ros::Duration(0.05));
+                                                      cloud->header.stamp);
     } catch (const tf2::TransformException& e) {
       throw ConversionError("no transform from the sparse cloud's frame '" + cloud->header.frame_id + "' to '" +
-                            colour->header.frame_id + "' at the image stamp: " + e.what());
+                            colour->header.frame_id + "' at the cloud's stamp: " + e.what());
     }
     accept(frame_from_sparse_points(*colour, *info, cloud->header.stamp, points_mm_from_cloud(*cloud, camera_from_cloud),
                                     checks));
   } catch (const std::exception& e) {
     reject(e.what());
   }
+}
+
+void DepthCompletionNodelet::on_camera_info(const sensor_msgs::CameraInfoConstPtr& info) {
+  std::lock_guard<std::mutex> lock(camera_frame_mutex_);
+  if (info->header.frame_id == camera_frame_ || info->header.frame_id.empty()) return;
+  camera_frame_ = info->header.frame_id;
+  cloud_tf_filter_->setTargetFrame(camera_frame_);
+}
+
+std::string DepthCompletionNodelet::camera_frame() {
+  std::lock_guard<std::mutex> lock(camera_frame_mutex_);
+  return camera_frame_;
 }
 
 void DepthCompletionNodelet::accept(FrameInput frame) {

@@ -33,6 +33,7 @@
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <tf2_ros/buffer.h>
+#include <tf2_ros/message_filter.h>
 #include <tf2_ros/transform_listener.h>
 
 #include "endoddc/pipeline/completion_pipeline.h"
@@ -52,6 +53,7 @@ class DepthCompletionNodelet : public nodelet::Nodelet {
   using Image = sensor_msgs::Image;
   using Info = sensor_msgs::CameraInfo;
   using Cloud = sensor_msgs::PointCloud2;
+  using CloudConstPtr = sensor_msgs::PointCloud2ConstPtr;
   template <typename Policy>
   using Sync = message_filters::Synchronizer<Policy>;
   using ApproxImage = message_filters::sync_policies::ApproximateTime<Image, Info, Image>;
@@ -69,6 +71,8 @@ class DepthCompletionNodelet : public nodelet::Nodelet {
                        const sensor_msgs::ImageConstPtr& sparse);
   void on_sparse_cloud(const sensor_msgs::ImageConstPtr& colour, const sensor_msgs::CameraInfoConstPtr& info,
                        const sensor_msgs::PointCloud2ConstPtr& cloud);
+  void on_camera_info(const sensor_msgs::CameraInfoConstPtr& info);  ///< the cloud filter's target frame
+  std::string camera_frame();
   void accept(FrameInput frame);
   void reject(const std::string& why);
   FrameChecks frame_checks();
@@ -91,19 +95,23 @@ class DepthCompletionNodelet : public nodelet::Nodelet {
   std::unique_ptr<dynamic_reconfigure::Server<endoddc::EndoddcConfig>> reconfigure_;
   boost::recursive_mutex reconfigure_mutex_;
 
-  // Inputs (the synchronisers are declared after the filters they read, so they go first).
+  // Inputs (each filter is declared after what it reads, the synchronisers last: they go first).
+  // tf2 only for the point-cloud input.
+  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  std::mutex camera_frame_mutex_;
+  std::string camera_frame_;  ///< the CameraInfo's frame: the cloud filter's target
   std::mutex subscription_mutex_;
   std::atomic<bool> ready_{false};  ///< onInit finished: connection callbacks may subscribe
   std::atomic<bool> subscribed_{false};  ///< written under subscription_mutex_, read by diagnostics
   image_transport::SubscriberFilter colour_sub_, sparse_image_sub_;
   message_filters::Subscriber<Info> info_sub_;
   message_filters::Subscriber<Cloud> sparse_cloud_sub_;
+  std::unique_ptr<tf2_ros::MessageFilter<Cloud>> cloud_tf_filter_;
   std::unique_ptr<Sync<ApproxImage>> approx_image_sync_;
   std::unique_ptr<Sync<ExactImage>> exact_image_sync_;
   std::unique_ptr<Sync<ApproxCloud>> approx_cloud_sync_;
   std::unique_ptr<Sync<ExactCloud>> exact_cloud_sync_;
-  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
-  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
 
   // The worker and what it shares with the callbacks and diagnostics (guarded by state_mutex_).
   endoddc::pipeline::LatestFrameSlot<FrameInput> slot_;

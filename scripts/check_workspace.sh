@@ -1,0 +1,96 @@
+#!/usr/bin/env bash
+# The package as a robot team uses it: a fresh catkin workspace with endoddc in src/, catkin_make and
+# catkin_make install (tests off, to keep the build short); then, from the install space alone (a
+# clean environment that sources only install/setup.bash):
+#   - rospack finds endoddc and lists its nodelet plugin;
+#   - a downstream package (test/workspace/endoddc_stats_listener), built in a second workspace on
+#     top of the install space, find_package(catkin REQUIRED COMPONENTS endoddc)s and uses
+#     endoddc/CompletionStats;
+#   - roslaunch endoddc endoddc.launch loads the nodelet and publishes depth and stats for a few
+#     frames of a synthetic bag written by the installed endoddc_synth_bag, as that package sees them.
+#   scripts/check_workspace.sh [WORKSPACE_PARENT]     (default: a temporary folder, removed after)
+# Exits non-zero on the first check that fails, with its log.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+
+if [ "${1:-}" = "--from-install" ]; then
+  # Phase 2, in a clean environment: only the install space (and the overlay built on it).
+  ws="$2"
+  overlay="$3"
+  set +u
+  # shellcheck disable=SC1091
+  source "$ws/install/setup.bash"
+  set -u
+  fail() { echo "check_workspace: FAIL: $*" >&2; exit 1; }
+  case ":${CMAKE_PREFIX_PATH:-}:${ROS_PACKAGE_PATH:-}:" in
+    *"$ws/devel"*|*"$ws/src"*) fail "the environment still names the devel space or the sources" ;;
+  esac
+  found="$(rospack find endoddc)"
+  [ "$found" = "$ws/install/share/endoddc" ] || fail "rospack find endoddc: '$found', not the install space"
+  echo "check_workspace: rospack find endoddc: $found"
+  plugins="$(rospack plugins --attrib=plugin nodelet | grep '^endoddc ' || true)"
+  [ "$plugins" = "endoddc $ws/install/share/endoddc/nodelet_plugins.xml" ] || fail "nodelet plugins: '$plugins'"
+  echo "check_workspace: nodelet plugin: $plugins"
+
+  echo "check_workspace: the downstream package, in a workspace on top of the install space"
+  mkdir -p "$overlay/src"
+  cp -r "$root/test/workspace/endoddc_stats_listener" "$overlay/src/"
+  (cd "$overlay" && catkin_make -DCMAKE_BUILD_TYPE=Release >"$overlay/catkin_make.log" 2>&1) ||
+    { tail -n 40 "$overlay/catkin_make.log"; fail "the downstream package did not build against the install space"; }
+  set +u
+  # shellcheck disable=SC1091
+  source "$overlay/devel/setup.bash"
+  set -u
+
+  bag_dir="$ws/check"
+  mkdir -p "$bag_dir"
+  "$ws/install/lib/endoddc/endoddc_synth_bag" --out "$bag_dir/frames.bag" --frames 8 --seed 1001 --rate 10 --quiet ||
+    fail "the installed endoddc_synth_bag did not run"
+  # shellcheck source=scripts/ros_session.sh
+  source "$root/scripts/ros_session.sh"
+  ros_session_start_sourced "$ws/ros_home"
+  ros_session_spawn roslaunch endoddc endoddc.launch >"$bag_dir/launch.log" 2>&1
+  launch_pid=$ros_session_last_pid
+  "$overlay/devel/lib/endoddc_stats_listener/stats_listener" 3 240 >"$bag_dir/listener.log" 2>&1 &
+  listener_pid=$!
+  # The bag in a loop until the listener has its frames: the nodelet subscribes once the listener
+  # reaches it, and frames played before that are not seen.
+  ros_session_spawn rosbag play --quiet --loop --rate 0.3 "$bag_dir/frames.bag" >"$bag_dir/play.log" 2>&1
+  if wait "$listener_pid"; then status=0; else status=1; fi
+  ros_session_stop
+  cat "$bag_dir/listener.log"
+  if [ "$status" -ne 0 ] || ! grep -q "frames of depth and stats" "$bag_dir/listener.log"; then
+    tail -n 40 "$bag_dir/launch.log"
+    fail "roslaunch endoddc endoddc.launch from the install space published no depth"
+  fi
+  kill -0 "$launch_pid" 2>/dev/null && fail "roslaunch did not stop"
+  echo "check_workspace: the install space serves depth to a downstream package"
+  exit 0
+fi
+
+parent="${1:-}"
+cleanup=false
+if [ -z "$parent" ]; then
+  parent="$(mktemp -d)"
+  cleanup=true
+fi
+ws="$parent/catkin_ws"
+overlay="$parent/overlay_ws"
+# shellcheck source=scripts/install_deps.sh
+source "$root/scripts/install_deps.sh"
+endoddc_install_deps
+export PATH="/usr/bin:$PATH"
+rm -rf "$ws" "$overlay"
+mkdir -p "$ws/src"
+ln -s "$root" "$ws/src/endoddc"
+started=$(date +%s)
+echo "check_workspace: catkin_make in $ws (tests off)"
+(cd "$ws" && catkin_make -DCMAKE_BUILD_TYPE=Release -DCATKIN_ENABLE_TESTING=OFF -DPYTHON_EXECUTABLE=/usr/bin/python3 \
+  -j"${ENDODDC_JOBS:-$(nproc)}" ${ENDODDC_CMAKE_ARGS:-} >"$parent/catkin_make.log" 2>&1) ||
+  { tail -n 60 "$parent/catkin_make.log"; echo "check_workspace: FAIL: catkin_make" >&2; exit 1; }
+echo "check_workspace: built in $(( $(date +%s) - started )) s; catkin_make install"
+(cd "$ws" && catkin_make install -j"${ENDODDC_JOBS:-$(nproc)}" >"$parent/catkin_make_install.log" 2>&1) ||
+  { tail -n 60 "$parent/catkin_make_install.log"; echo "check_workspace: FAIL: catkin_make install" >&2; exit 1; }
+env -i HOME="$HOME" PATH="/usr/bin:/bin" LANG=C.UTF-8 bash "$root/scripts/check_workspace.sh" --from-install "$ws" "$overlay"
+echo "check_workspace: passed in $(( $(date +%s) - started )) s"
+if $cleanup; then rm -rf "$parent"; fi

@@ -1,0 +1,11 @@
+cmake_minimum_required(VERSION 3.16)
+project(endoddc_stats_listener LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 17)
+# endoddc as any catkin package finds another: its message headers come through catkin's exports.
+find_package(catkin REQUIRED COMPONENTS roscpp sensor_msgs endoddc)
+catkin_package()
+add_executable(stats_listener src/stats_listener.cpp)
+target_include_directories(stats_listener SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
+target_link_libraries(stats_listener ${catkin_LIBRARIES})
+add_dependencies(stats_listener ${catkin_EXPORTED_TARGETS})
+install(TARGETS stats_listener RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
