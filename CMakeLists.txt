@@ -33,7 +33,6 @@ if(Torch_DIR)
   find_library(TORCH_LIBRARY torch PATHS "${endoddc_torch_prefix}/lib" NO_DEFAULT_PATH)
   # Installed executables and the nodelet find that libtorch without LD_LIBRARY_PATH.
   list(APPEND CMAKE_INSTALL_RPATH "${endoddc_torch_prefix}/lib")
-  set(CMAKE_INSTALL_RPATH_USE_LINK_PATH ON)
 endif()
 find_package(Torch REQUIRED)
 # CUDA-only code (device memory statistics, later graphs) compiles only against a CUDA libtorch.

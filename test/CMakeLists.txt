@@ -100,6 +100,22 @@ if(TARGET endoddc_convert)
     "$<TARGET_FILE:endoddc_convert>" "${ENDODDC_SHARED_DIR}/reference/endoddc_state_dict.tsv")
 endif()
 
+# The ROS message fuzzer's corpus replay runs the fuzzer's own harness (fuzz/ros_messages_harness.*).
+if(TARGET endoddc_ros_messages_corpus_test)
+  target_sources(endoddc_ros_messages_corpus_test PRIVATE "${PROJECT_SOURCE_DIR}/fuzz/ros_messages_harness.cpp")
+  target_include_directories(endoddc_ros_messages_corpus_test PRIVATE "${PROJECT_SOURCE_DIR}/fuzz")
+endif()
+
+# The trainer's ranks under the real torchrun in every launch mode (Debian: python3-torch).
+if(TARGET endoddc_distributed_test)
+  find_program(ENDODDC_TORCHRUN torchrun)
+  if(ENDODDC_TORCHRUN)
+    endoddc_register_test(script torchrun_launch_modes bash "${CMAKE_CURRENT_SOURCE_DIR}/train/torchrun_launch_modes.sh"
+      "$<TARGET_FILE:endoddc_distributed_test>")
+    set_tests_properties(${ENDODDC_CTEST_NAME} PROPERTIES TIMEOUT 900)
+  endif()
+endif()
+
 # The layering check passes on this tree and rejects an upward include (diffusion naming model/).
 get_property(endoddc_layers GLOBAL PROPERTY ENDODDC_LAYERS)
 list(JOIN endoddc_layers " " endoddc_layers_arg)

@@ -38,6 +38,10 @@ struct FrameChecks {
   double backward_jump_s = 1.0;
 };
 
+/// `to - from` in seconds, for any two stamps a message can carry. ros::Time's own difference is a
+/// ros::Duration, which throws std::runtime_error for stamps more than 2^31 s (68 years) apart.
+double seconds_between(const ros::Time& from, const ros::Time& to);
+
 /// Colour + CameraInfo, common to both sparse inputs: encodings, sizes, calibration, stamps.
 /// `sparse_stamp` is the sparse message's stamp.
 FrameInput frame_from_colour(const sensor_msgs::Image& colour, const sensor_msgs::CameraInfo& info,

@@ -31,7 +31,8 @@ ColourImage colour_from_image(const sensor_msgs::Image& image);
 bool host_is_big_endian();
 
 /// Sparse depth registered to the colour image, in mm ([H,W] float32, 0 = no sample): 16UC1 (mm)
-/// or 32FC1 (metres; NaN, +-inf and 0 mean no sample, REP 118). A finite negative depth throws.
+/// or 32FC1 (metres; NaN, +-inf and 0 mean no sample, REP 118). A finite negative depth throws, as
+/// does one too large for float32 millimetres (over 3.4e35 m).
 torch::Tensor sparse_depth_mm_from_image(const sensor_msgs::Image& image);
 
 /// Pinhole intrinsics of a rectified

@@ -39,7 +39,7 @@ Ptr nearest(const std::deque<Ptr>& buffer, const ros::Time& t, double tolerance_
   Ptr best;
   double best_gap = tolerance_s;
   for (const auto& m : buffer) {
-    const double gap = std::abs((m->header.stamp - t).toSec());
+    const double gap = std::abs(seconds_between(t, m->header.stamp));
     if (gap <= best_gap) {
       best = m;
       best_gap = gap;

@@ -45,6 +45,9 @@ torch::Tensor points_mm_from_cloud(const sensor_msgs::PointCloud2& cloud,
     throw ConversionError("sparse cloud data (" + std::to_string(cloud.data.size()) + " bytes) is shorter than its " +
                           std::to_string(points) + " points need");
   }
+  // Nothing to read, however many rows of width 0 the cloud claims (up to 2^32 - 1 of them, each
+  // an iteration of the loop below that stalled the callback for seconds).
+  if (points == 0) return torch::empty({0, 3}, torch::kFloat);
   const auto& q = camera_from_cloud.transform.rotation;
   const auto& t = camera_from_cloud.transform.translation;
   const tf2::Transform camera_from_sensor(tf2::Quaternion(q.x, q.y, q.z, q.w), tf2::Vector3(t.x, t.y, t.z));

@@ -12,6 +12,12 @@ std::string size_text(uint32_t width, uint32_t height) { return std::to_string(w
 
 }  // namespace
 
+double seconds_between(const ros::Time& from, const ros::Time& to) {
+  // Every message stamp is below 2^32 s + 2^32 ns, so its nanoseconds fit an int64, and so does the
+  // difference of two of them; exact, for unnormalised stamps (nsec >= 1e9) too.
+  return static_cast<double>(static_cast<int64_t>(to.toNSec()) - static_cast<int64_t>(from.toNSec())) * 1e-9;
+}
+
 FrameInput frame_from_colour(const sensor_msgs::Image& colour, const sensor_msgs::CameraInfo& info,
                              const ros::Time& sparse_stamp, const FrameChecks& checks) {
   if (info.header.stamp.isZero()) throw ConversionError("CameraInfo has a zero stamp; not used");
@@ -22,22 +28,26 @@ FrameInput frame_from_colour(const sensor_msgs::Image& colour, const sensor_msgs
   }
   // The calibration must be the image's own: a CameraInfo is stamped like its image, and one
   // further off than the sparse depth may be is another moment's (a zoom, a re-calibration).
-  const double info_skew = std::abs((colour.header.stamp - info.header.stamp).toSec());
+  const double info_skew = std::abs(seconds_between(info.header.stamp, colour.header.stamp));
   if (info_skew > checks.max_stamp_skew_s) {
     throw ConversionError("CameraInfo stamp is " + std::to_string(info_skew) + " s from the colour image's (limit " +
                           std::to_string(checks.max_stamp_skew_s) + " s)");
   }
-  const double skew = std::abs((colour.header.stamp - sparse_stamp).toSec());
+  const double skew = std::abs(seconds_between(sparse_stamp, colour.header.stamp));
   if (skew > checks.max_stamp_skew_s) {
     throw ConversionError("colour and sparse depth stamps are " + std::to_string(skew) + " s apart (limit " +
                           std::to_string(checks.max_stamp_skew_s) + " s)");
   }
   bool jumped_back = false;
-  if (checks.last_stamp && colour.header.stamp <= *checks.last_stamp) {
-    jumped_back = (*checks.last_stamp - colour.header.stamp).toSec() > checks.backward_jump_s;
-    if (!jumped_back) {
-      throw ConversionError("stale frame: stamp " + std::to_string(colour.header.stamp.toSec()) +
-                            " is not newer than the last accepted " + std::to_string(checks.last_stamp->toSec()));
+  if (checks.last_stamp) {
+    // In nanoseconds, as the skews: an unnormalised stamp (nsec >= 1e9) is the moment it spells.
+    const double behind_s = seconds_between(colour.header.stamp, *checks.last_stamp);
+    if (behind_s >= 0.0) {  // not newer than the last accepted frame
+      jumped_back = behind_s > checks.backward_jump_s;
+      if (!jumped_back) {
+        throw ConversionError("stale frame: stamp " + std::to_string(colour.header.stamp.toSec()) +
+                              " is not newer than the last accepted " + std::to_string(checks.last_stamp->toSec()));
+      }
     }
   }
   FrameInput frame;

@@ -82,7 +82,16 @@ torch::Tensor sparse_depth_mm_from_image(const sensor_msgs::Image& image) {
                             std::to_string(metres.masked_select(negative).min().item<float>()) + " m)");
     }
     // NaN and +-inf are "no return" (REP 118); 0 is no sample.
-    depth_mm = torch::where(torch::isfinite(metres), metres * 1000.0f, torch::zeros_like(metres));
+    const auto finite = torch::isfinite(metres);
+    const auto millimetres = metres * 1000.0f;
+    // A finite depth beyond float's range in mm (over 3.4e35 m) is a broken sensor too; it would
+    // reach the pipeline as an infinite sample.
+    const auto overflow = finite & ~torch::isfinite(millimetres);
+    if (overflow.any().item<bool>()) {
+      throw ConversionError("sparse depth holds values too large for float32 millimetres (max " +
+                            std::to_string(metres.masked_select(overflow).max().item<float>()) + " m)");
+    }
+    depth_mm = torch::where(finite, millimetres, torch::zeros_like(metres));
   } else {
     throw ConversionError("sparse depth encoding '" + image.encoding + "' is not supported (16UC1 mm, 32FC1 m)");
   }

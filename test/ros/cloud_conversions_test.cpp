@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -105,6 +106,22 @@ TEST(CloudConversions, PaddedRowsAreReadByRowStep) {
   swapped.is_bigendian = !packed.is_bigendian;
   for (size_t at = 0; at + 4 <= swapped.data.size(); at += 4) std::reverse(swapped.data.begin() + at, swapped.data.begin() + at + 4);
   EXPECT_TRUE(torch::allclose(points_mm_from_cloud(swapped, identity()), points_mm_from_cloud(packed, identity())));
+}
+
+// Found by fuzz/ros_messages_fuzzer: a cloud of width 0 claiming 2^32 - 1 rows passes every size
+// check (it has no points) and was read row by row, stalling the callback for seconds.
+TEST(CloudConversions, AnEmptyCloudOfManyRowsIsReadAtOnce) {
+  auto empty = make_cloud({}, "tof");
+  empty.width = 0;
+  empty.height = std::numeric_limits<uint32_t>::max();
+  empty.row_step = 0;
+  const auto start = std::chrono::steady_clock::now();
+  const auto points = points_mm_from_cloud(empty, identity());
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(100));
+  EXPECT_EQ(points.sizes(), (std::vector<int64_t>{0, 3}));
+  // Its layout is still checked: a cloud without fields is refused, empty or not.
+  empty.fields.clear();
+  EXPECT_THROW(points_mm_from_cloud(empty, identity()), ConversionError);
 }
 
 TEST(CloudConversions, DenseCloudFieldsSizesAndColours) {

@@ -97,5 +97,39 @@ TEST(FrameInput, BadFramesAreRejectedWithTheirReason) {
   expect_reject([&] { frame_from_sparse_points(colour, info(10.0), ros::Time(11.0), points, {}); }, "apart");
 }
 
+// Found by fuzz/ros_messages_fuzzer: a message's stamp may be any uint32 seconds, and ros::Time's
+// difference of two stamps over 2^31 s apart threw std::runtime_error, not a ConversionError.
+TEST(FrameInput, StampsFarApartAreRefusedAsSkewNotAsAnError) {
+  const auto colour = image(enc::RGB8, 3, 10.0);
+  const auto sparse = image(enc::TYPE_16UC1, 2, 10.0);
+  auto far_info = info(10.0);
+  far_info.header.stamp.sec = 4000000000u;
+  try {
+    frame_from_sparse_image(colour, far_info, sparse, {});
+    ADD_FAILURE() << "accepted a CameraInfo 126 years off";
+  } catch (const ConversionError& e) {
+    EXPECT_NE(std::string(e.what()).find("CameraInfo stamp"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(frame_from_sparse_points(colour, info(10.0), ros::Time(4000000000.0), torch::zeros({0, 3}), {}),
+               ConversionError);
+  // The last accepted frame 126 years ahead: a jump back (a reset clock), accepted and flagged.
+  FrameChecks after;
+  after.last_stamp = ros::Time(4000000000.0);
+  EXPECT_TRUE(frame_from_sparse_image(colour, info(10.0), sparse, after).stamps_jumped_back);
+  EXPECT_DOUBLE_EQ(seconds_between(ros::Time(4000000000.0), ros::Time(1.5)), 1.5 - 4000000000.0);
+  // An unnormalised stamp (nsec over 1e9) is the moment it spells: (9 s, 1.5e9 ns) is 10.5 s.
+  ros::Time unnormalised;
+  unnormalised.sec = 9;
+  unnormalised.nsec = 1500000000u;
+  EXPECT_DOUBLE_EQ(seconds_between(ros::Time(10.0), unnormalised), 0.5);
+  after.last_stamp = unnormalised;
+  try {
+    frame_from_sparse_image(colour, info(10.0), sparse, after);
+    ADD_FAILURE() << "accepted a frame 0.5 s older than the last one";
+  } catch (const ConversionError& e) {
+    EXPECT_NE(std::string(e.what()).find("stale"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace endoddc_ros

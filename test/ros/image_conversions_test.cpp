@@ -106,6 +106,19 @@ TEST(ImageConversions, SparseDepthInMillimetresFromEitherEncodingAndByteOrder) {
   EXPECT_THROW(sparse_depth_mm_from_image(rgb), ConversionError);
 }
 
+// Found by fuzz/ros_messages_fuzzer: 3.4e38 m is a finite float whose millimetres are not, and it
+// reached the pipeline as an infinite sample.
+TEST(ImageConversions, SparseDepthTooLargeForMillimetresIsRefused) {
+  auto m32 = make_image(enc::TYPE_32FC1, 2, 2, 4, 0, [](uint32_t, uint32_t) { return uint8_t(0); });
+  const float largest = std::numeric_limits<float>::max(), below = 3.0e35f;
+  put_bytes(m32, 0, 1, &below, 4, host_big_endian());
+  const auto still_finite = sparse_depth_mm_from_image(m32);
+  EXPECT_TRUE(torch::isfinite(still_finite).all().item<bool>());
+  EXPECT_GT(still_finite[0][1].item<float>(), 1e38f);
+  put_bytes(m32, 1, 0, &largest, 4, host_big_endian());
+  EXPECT_THROW(sparse_depth_mm_from_image(m32), ConversionError);
+}
+
 TEST(ImageConversions, CameraInfoToIntrinsics) {
   sensor_msgs::CameraInfo info;
   info.width = 320;

@@ -114,6 +114,23 @@ TEST(DistributedContext, ReadsTheTorchrunVariables) {
   EXPECT_FALSE(DistributedContext::from_variables(torchrun_variables(0, 1, 29500)).enabled());
 }
 
+TEST(DistributedContext, ReadsWhetherTorchrunsAgentServesTheStore) {
+  auto variables = torchrun_variables(1, 2, 29512);
+  EXPECT_FALSE(DistributedContext::from_variables(variables).agent_store);  // a hand launch
+  variables["TORCHELASTIC_USE_AGENT_STORE"] = "True";
+  variables["TORCHELASTIC_RESTART_COUNT"] = "3";
+  const auto static_launch = DistributedContext::from_variables(variables);
+  EXPECT_TRUE(static_launch.agent_store);
+  EXPECT_EQ(static_launch.restart_count, 3);
+  variables["TORCHELASTIC_USE_AGENT_STORE"] = "False";  // torchrun's c10d rendezvous
+  EXPECT_FALSE(DistributedContext::from_variables(variables).agent_store);
+  variables["TORCHELASTIC_USE_AGENT_STORE"] = "maybe";
+  EXPECT_NE(config_error_of(variables).find("TORCHELASTIC_USE_AGENT_STORE"), std::string::npos);
+  variables["TORCHELASTIC_USE_AGENT_STORE"] = "True";
+  variables["TORCHELASTIC_RESTART_COUNT"] = "x";
+  EXPECT_NE(config_error_of(variables).find("TORCHELASTIC_RESTART_COUNT"), std::string::npos);
+}
+
 TEST(DistributedContext, PartialOrBadVariablesAreErrorsNamingThem) {
   const auto partial = config_error_of({{"RANK", "0"}, {"WORLD_SIZE", "2"}});
   EXPECT_NE(partial.find("LOCAL_RANK, MASTER_ADDR, MASTER_PORT missing"), std::string::npos) << partial;

@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <thread>
 
 #include "endoddc/io/safetensors.h"
@@ -185,12 +186,17 @@ TEST(Trainer, SkippedStepLeavesTheParametersUnchanged) {
   const auto checkpoints = list_checkpoints(dir / "checkpoints");
   ASSERT_EQ(checkpoints.size(), 2u);
   const auto after_1 = tensors_of(checkpoints[0].path), after_2 = tensors_of(checkpoints[1].path);
+  // Parameters, BatchNorm's running statistics (which the skipped step's forward moved) and the
+  // optimizer's state are all as the first step left them.
+  int64_t buffers = 0, optimizer_state = 0;
   for (const auto& [name, tensor] : after_1) {
-    if (name.rfind("model.", 0) == 0 && name.find("running_") == std::string::npos &&
-        name.find("num_batches_tracked") == std::string::npos) {
-      EXPECT_TRUE(torch::equal(tensor, after_2.at(name))) << name;
-    }
+    if (name.rfind("model.", 0) != 0 && name.rfind("optimizer.", 0) != 0) continue;
+    EXPECT_TRUE(torch::equal(tensor, after_2.at(name))) << name;
+    buffers += name.find("running_") != std::string::npos;
+    optimizer_state += name.rfind("optimizer.", 0) == 0;
   }
+  EXPECT_GT(buffers, 0);
+  EXPECT_GT(optimizer_state, 0);
 }
 
 TEST(Trainer, InitialisesByPrefixFromAWeightsFile) {
@@ -245,6 +251,34 @@ torch::Tensor flat_gradients(torch::nn::Module& model) {
   return torch::cat(parts);
 }
 
+// The tiny preset without the diffusion and stochastic depth (so two ranks differ only where the
+// test makes them), from one saved initialisation: rank threads share the global generator, so
+// their own initialisations would interleave (separate processes would not).
+TrainOptions deterministic_tiny_options(const fs::path& dir, const fs::path& out_dir, uint64_t seed) {
+  {
+    std::ofstream model(dir / "tiny_no_diffusion.yaml");
+    model << "preset: tiny\nuse_diffusion: false\nbackbone: {pvt: {drop_path_rate: 0.0}}\n";
+  }
+  torch::manual_seed(seed);
+  model::EndoDdc initial(model::load_model_options(dir / "tiny_no_diffusion.yaml"));
+  model::save_model(dir / "initial.safetensors", initial);
+  auto options = tiny_options(out_dir.string());
+  options.model = dir / "tiny_no_diffusion.yaml";
+  options.init_weights = dir / "initial.safetensors";
+  return options;
+}
+
+// Rank `rank` of two over Gloo on 127.0.0.1 (the ranks are threads of this process).
+DistributedContext loopback_rank(int rank, int port) {
+  DistributedContext context;
+  context.rank = rank;
+  context.world_size = 2;
+  context.local_rank = rank;
+  context.master_addr = "127.0.0.1";
+  context.master_port = port;
+  return context;
+}
+
 TEST(Trainer, TwoRanksStayIdenticalAndFollowOneProcessOnTheSameGlobalBatch) {
   if (!gloo_available()) GTEST_SKIP() << "this libtorch has no Gloo";
   TempDir dir("ranks");
@@ -252,20 +286,7 @@ TEST(Trainer, TwoRanksStayIdenticalAndFollowOneProcessOnTheSameGlobalBatch) {
   // process of batch 2 on the same global batch is BatchNorm alone: each rank normalises its own
   // sample (no SyncBatchNorm). The diffusion would add each rank's own noise draw, and drop path
   // each rank's own draws from the shared generator.
-  {
-    std::ofstream model(dir / "tiny_no_diffusion.yaml");
-    model << "preset: tiny\nuse_diffusion: false\nbackbone: {pvt: {drop_path_rate: 0.0}}\n";
-  }
-  // Every run starts from one saved initialisation: the rank threads of this test share the global
-  // generator, so their own initialisations would interleave (separate processes would not).
-  {
-    torch::manual_seed(3);
-    model::EndoDdc initial(model::load_model_options(dir / "tiny_no_diffusion.yaml"));
-    model::save_model(dir / "initial.safetensors", initial);
-  }
-  auto base = tiny_options(dir / "single");
-  base.model = dir / "tiny_no_diffusion.yaml";
-  base.init_weights = dir / "initial.safetensors";
+  auto base = deterministic_tiny_options(dir.path, dir / "single", 3);
   base.max_steps = 2;
   base.data.val_frames = 0;
   base.data.augment = false;
@@ -288,12 +309,7 @@ TEST(Trainer, TwoRanksStayIdenticalAndFollowOneProcessOnTheSameGlobalBatch) {
     // Two ranks over Gloo on 127.0.0.1: threads of this process, one process group each.
     ranks.emplace_back([&, rank] {
       try {
-        DistributedContext context;
-        context.rank = rank;
-        context.world_size = 2;
-        context.local_rank = rank;
-        context.master_addr = "127.0.0.1";
-        context.master_port = port;
+        const auto context = loopback_rank(rank, port);
         auto options = ranked;
         options.out_dir = dir / ("rank" + std::to_string(rank));
         auto hooks = quiet_hooks();
@@ -329,6 +345,85 @@ TEST(Trainer, TwoRanksStayIdenticalAndFollowOneProcessOnTheSameGlobalBatch) {
   // Measured on this setup: cosine 0.983, norm ratio 1.005 (deterministic: one initialisation, fixed data).
   EXPECT_GT(cosine, 0.95);
   EXPECT_NEAR(norm_ratio, 1.0, 0.1);
+}
+
+
+// One rank's activations turn non-finite at chosen steps (its input is poisoned, so BatchNorm's
+// running statistics see NaN): both ranks skip exactly those steps, nobody waits in a collective
+// the other skipped (a hang would end in the Communicator's timeout, an error here), and the final
+// parameters and buffers are bit for bit those of a run in which both ranks skip the same steps by
+// their loss.
+TEST(Trainer, ARankWithNonFiniteActivationsMakesEveryRankSkipTheSameSteps) {
+  if (!gloo_available()) GTEST_SKIP() << "this libtorch has no Gloo";
+  TempDir dir("poisoned");
+  auto base = deterministic_tiny_options(dir.path, dir / "unused", 4);
+  base.max_steps = 4;
+  base.batch_size = 1;
+  base.data.val_frames = 0;
+  base.data.augment = false;
+  base.checkpoint_every_steps = 0;
+  const std::set<int64_t> poisoned_steps{2, 3};
+  // run(poison): two rank threads; poison = true: rank 1's input is NaN at the poisoned steps,
+  // false: both ranks' losses are NaN there. Returns each rank's skipped steps and final state.
+  struct RankResult {
+    std::vector<int64_t> skipped;
+    std::map<std::string, torch::Tensor> state;
+    std::string error;
+  };
+  auto run = [&](bool poison, int port, const std::string& name) {
+    std::vector<RankResult> results(2);
+    std::vector<std::thread> ranks;
+    for (int rank = 0; rank < 2; ++rank) {
+      ranks.emplace_back([&, rank] {
+        try {
+          const auto context = loopback_rank(rank, port);
+          auto options = base;
+          options.out_dir = dir / (name + std::to_string(rank));
+          auto hooks = quiet_hooks();
+          if (poison && rank == 1) {
+            hooks.input_override = [&](int64_t step, const torch::Tensor& rgb) {
+              return poisoned_steps.count(step) ? rgb * std::numeric_limits<float>::quiet_NaN() : rgb;
+            };
+          } else if (!poison) {
+            hooks.loss_override = [&](int64_t step, const torch::Tensor& total) {
+              return poisoned_steps.count(step) ? total * std::numeric_limits<double>::quiet_NaN() : total;
+            };
+          }
+          hooks.on_step = [&results, rank](const StepRecord& r) {
+            if (r.skipped) results[rank].skipped.push_back(r.step);
+          };
+          hooks.on_finish = [&results, rank](torch::nn::Module& model) {
+            for (const auto& p : model.named_parameters()) results[rank].state[p.key()] = p.value().detach().clone();
+            for (const auto& b : model.named_buffers()) results[rank].state[b.key()] = b.value().detach().clone();
+          };
+          Trainer(options, false, context, hooks).run();
+        } catch (const std::exception& e) {
+          results[rank].error = e.what();
+        }
+      });
+    }
+    for (auto& t : ranks) t.join();
+    return results;
+  };
+  const int port = free_port();
+  const auto poisoned = run(true, port, "poisoned");
+  const auto reference = run(false, port + 1, "reference");
+  const std::vector<int64_t> expected(poisoned_steps.begin(), poisoned_steps.end());
+  for (int rank = 0; rank < 2; ++rank) {
+    ASSERT_EQ(poisoned[rank].error, "") << "rank " << rank;
+    ASSERT_EQ(reference[rank].error, "") << "rank " << rank;
+    EXPECT_EQ(poisoned[rank].skipped, expected) << "rank " << rank;
+    EXPECT_EQ(reference[rank].skipped, expected) << "rank " << rank;
+    ASSERT_EQ(poisoned[rank].state.size(), reference[rank].state.size());
+    int64_t running = 0;
+    for (const auto& [name, tensor] : reference[rank].state) {
+      const auto& got = poisoned[rank].state.at(name);
+      EXPECT_TRUE(torch::equal(got, tensor)) << "rank " << rank << ": " << name;
+      if (got.is_floating_point()) EXPECT_TRUE(torch::isfinite(got).all().item<bool>()) << name;
+      running += name.find("running_mean") != std::string::npos;
+    }
+    EXPECT_GT(running, 0);
+  }
 }
 
 }  // namespace

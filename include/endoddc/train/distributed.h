@@ -2,8 +2,11 @@
 //
 // Launched by the standard `torchrun --no_python` (Debian: `/usr/bin/torchrun` from python3-torch),
 // which sets RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR and MASTER_PORT; without them the trainer is
-// one process. Rank 0 serves a c10d::TCPStore at MASTER_ADDR:MASTER_PORT, every rank joins a Gloo
-// process group through it. Gloo needs a libtorch built with USE_C10D_GLOO (Debian's is) and gloo's
+// one process. The ranks meet at a c10d::TCPStore at MASTER_ADDR:MASTER_PORT and join a Gloo
+// process group through it, following torchrun's store contract as torch's env:// does: where
+// torchrun's agent already serves that store (TORCHELASTIC_USE_AGENT_STORE=True: a static
+// multi-node rendezvous) every rank is its client, under the prefix /worker/attempt_<restart>;
+// otherwise (--standalone, c10d rendezvous, a hand launch) rank 0 serves it. Gloo needs a libtorch built with USE_C10D_GLOO (Debian's is) and gloo's
 // headers (Debian: libgloo-dev) at build time; without them this still builds and a multi-rank
 // Communicator throws DistributedError saying so.
 #pragma once
@@ -39,6 +42,10 @@ struct DistributedContext {
   int local_rank = 0;
   std::string master_addr = "127.0.0.1";
   int master_port = 29500;
+  /// TORCHELASTIC_USE_AGENT_STORE=True: torchrun's agent serves the store at MASTER_ADDR:MASTER_PORT.
+  bool agent_store = false;
+  /// TORCHELASTIC_RESTART_COUNT: the attempt of this launch (its keys' prefix in the agent's store).
+  int restart_count = 0;
 
   /// More than one process.
   bool enabled() const { return world_size > 1; }
@@ -48,7 +55,8 @@ struct DistributedContext {
   /// From RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR, MASTER_PORT in `variables`: none of them = one
   /// process (the defaults). Throws io::ConfigError naming the variables when only some are set or
   /// a value is bad (non-integer, WORLD_SIZE < 1, RANK or LOCAL_RANK outside [0, WORLD_SIZE),
-  /// MASTER_PORT outside 1..65535, empty MASTER_ADDR).
+  /// MASTER_PORT outside 1..65535, empty MASTER_ADDR). TORCHELASTIC_USE_AGENT_STORE ("True" or
+  /// "False", as torchrun writes it) and TORCHELASTIC_RESTART_COUNT are optional.
   static DistributedContext from_variables(const std::map<std::string, std::string>& variables);
 };
 

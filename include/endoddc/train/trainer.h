@@ -55,6 +55,9 @@ struct TrainerHooks {
   std::function<void(const StepRecord&)> on_step;
   /// Replaces the step's total loss before backward (tests inject non-finite losses).
   std::function<torch::Tensor(int64_t step, const torch::Tensor& total)> loss_override;
+  /// Replaces the step's normalised RGB input before the forward (tests poison one rank's
+  /// activations, so that BatchNorm's running statistics see them).
+  std::function<torch::Tensor(int64_t step, const torch::Tensor& rgb)> input_override;
   /// Called on every rank after the gradients of a step are averaged, before the optimizer uses them.
   std::function<void(int64_t step, torch::nn::Module&)> after_gradients;
   /// Called on every rank with the trained model when run() ends.

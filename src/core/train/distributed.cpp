@@ -12,6 +12,7 @@
 #if defined(USE_C10D_GLOO) && __has_include(<torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>) && \
     __has_include(<gloo/context.h>)
 #define ENDODDC_HAS_GLOO 1
+#include <torch/csrc/distributed/c10d/PrefixStore.hpp>
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 #else
@@ -23,6 +24,8 @@ namespace endoddc::train {
 namespace {
 
 constexpr const char* kVariableNames[] = {"RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT"};
+// Set by torchrun's agent, absent in a hand launch.
+constexpr const char* kAgentVariableNames[] = {"TORCHELASTIC_USE_AGENT_STORE", "TORCHELASTIC_RESTART_COUNT"};
 
 int parse_int(const std::map<std::string, std::string>& variables, const char* name) {
   const std::string& text = variables.at(name);
@@ -108,6 +111,8 @@ DistributedContext DistributedContext::from_environment() {
   std::map<std::string, std::string> variables;
   for (const char* name : kVariableNames)
     if (const char* value = std::getenv(name)) variables[name] = value;
+  for (const char* name : kAgentVariableNames)
+    if (const char* value = std::getenv(name)) variables[name] = value;
   return from_variables(variables);
 }
 
@@ -142,13 +147,26 @@ DistributedContext DistributedContext::from_variables(const std::map<std::string
     throw io::ConfigError("environment variable MASTER_PORT=" + std::to_string(context.master_port) +
                           " must be in 1..65535");
   if (context.master_addr.empty()) throw io::ConfigError("environment variable MASTER_ADDR is empty");
+  if (const auto it = variables.find("TORCHELASTIC_USE_AGENT_STORE"); it != variables.end()) {
+    if (it->second == "True" || it->second == "true" || it->second == "1") {
+      context.agent_store = true;
+    } else if (it->second != "False" && it->second != "false" && it->second != "0" && !it->second.empty()) {
+      throw io::ConfigError("environment variable TORCHELASTIC_USE_AGENT_STORE='" + it->second +
+                            "' is neither True nor False");
+    }
+  }
+  if (variables.count("TORCHELASTIC_RESTART_COUNT")) {
+    context.restart_count = parse_int(variables, "TORCHELASTIC_RESTART_COUNT");
+    if (context.restart_count < 0)
+      throw io::ConfigError("environment variable TORCHELASTIC_RESTART_COUNT must be >= 0");
+  }
   return context;
 }
 
 #if ENDODDC_HAS_GLOO
 
 struct Communicator::Group {
-  c10::intrusive_ptr<c10d::TCPStore> store;
+  c10::intrusive_ptr<c10d::Store> store;
   c10::intrusive_ptr<c10d::ProcessGroupGloo> group;
 };
 
@@ -176,14 +194,24 @@ Communicator::Communicator(const DistributedContext& context, std::chrono::milli
   if (!context.enabled()) return;
   const std::string where = context.master_addr + ":" + std::to_string(context.master_port);
   try {
+    // torchrun's store contract, as torch.distributed's env:// init keeps it: with the agent's
+    // store at MASTER_PORT (a static rendezvous) every rank is a client and keeps its keys under
+    // the attempt's prefix (the agent's own keys and a restarted attempt's stay apart); otherwise
+    // rank 0 serves the store and waits for the others.
     c10d::TCPStoreOptions store_options;
     store_options.port = static_cast<std::uint16_t>(context.master_port);
-    store_options.isServer = context.rank == 0;
+    store_options.isServer = !context.agent_store && context.rank == 0;
     store_options.numWorkers = static_cast<std::size_t>(context.world_size);
-    store_options.waitWorkers = true;
+    store_options.waitWorkers = !context.agent_store;
     store_options.timeout = timeout;
     auto group = std::make_unique<Group>();
-    group->store = c10::make_intrusive<c10d::TCPStore>(context.master_addr, store_options);
+    auto tcp_store = c10::make_intrusive<c10d::TCPStore>(context.master_addr, store_options);
+    if (context.agent_store) {
+      group->store = c10::make_intrusive<c10d::PrefixStore>("/worker/attempt_" + std::to_string(context.restart_count),
+                                                            tcp_store);
+    } else {
+      group->store = tcp_store;
+    }
 
     auto options = c10d::ProcessGroupGloo::Options::create(timeout);
     // Every rank binds its Gloo transport to an address its peers reach: the loopback for a

@@ -278,12 +278,17 @@ StepRecord Trainer::Impl::step(const data::DepthBatch& batch, int64_t epoch, int
   record.lr = learning_rate(options, epoch, iteration, iters_per_epoch);
   for (auto& group : optimizer->param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(record.lr);
 
-  const auto rgb = data::imagenet_normalize(batch.rgb).to(device);
+  auto rgb = data::imagenet_normalize(batch.rgb).to(device);
+  if (hooks.input_override) rgb = hooks.input_override(record.step, rgb);
   const auto sparse = batch.sparse_depth_mm.to(device);
   const auto gt = batch.gt_depth_mm.to(device);
   model::ForwardOptions forward;
   forward.seed = diffusion::derive_seed(options.seed ^ kStepNoise,
                                         static_cast<uint64_t>(record.step) * context.world_size + context.rank);
+  // The forward moves BatchNorm's running statistics; a skipped step must leave them as they were
+  // (a non-finite activation would reach them, and from there checkpoints and model files).
+  std::vector<torch::Tensor> buffers_before;
+  for (const auto& b : model->buffers()) buffers_before.push_back(b.clone());
   const auto out = model->forward_train(rgb, sparse, forward);
   const auto& loss = options.loss;
   const bool log_depth = model->options().depth_format == model::DepthFormat::kExp;
@@ -295,19 +300,27 @@ StepRecord Trainer::Impl::step(const data::DepthBatch& batch, int64_t epoch, int
   auto total = hooks.loss_override ? hooks.loss_override(record.step, terms.total) : terms.total;
 
   optimizer->zero_grad();
-  bool finite = std::isfinite(total.item<double>());
-  if (finite) {
+  // One decision per step, taken by all ranks together and before any collective that depends on
+  // it: a rank with a non-finite loss must not skip the gradient reduce the others are in. First
+  // the losses (before backward), then the reduced gradients; every rank runs the same
+  // collectives in the same order.
+  auto any_rank = [&](bool bad) {
+    std::vector<torch::Tensor> flag{torch::tensor({bad ? 1.0 : 0.0}, torch::kDouble)};
+    communicator->all_reduce_sum(flag);
+    return flag[0].item<double>() > 0.0;
+  };
+  record.skipped = any_rank(!std::isfinite(total.item<double>()));
+  if (!record.skipped) {
     total.backward();
     reducer->all_reduce();
-    finite = all_finite(parameters);
     if (hooks.after_gradients) hooks.after_gradients(record.step, *model);
+    record.skipped = any_rank(!all_finite(parameters));
   }
-  // Every rank must take the same decision, or their parameters part ways.
-  std::vector<torch::Tensor> flag{torch::tensor({finite ? 0.0 : 1.0}, torch::kDouble)};
-  communicator->all_reduce_sum(flag);
-  record.skipped = flag[0].item<double>() > 0.0;
   if (record.skipped) {
     optimizer->zero_grad();
+    torch::NoGradGuard no_grad;
+    const auto buffers = model->buffers();
+    for (size_t i = 0; i < buffers.size(); ++i) buffers[i].copy_(buffers_before[i]);
     ++state.progress.consecutive_nonfinite;
   } else {
     optimizer->step();

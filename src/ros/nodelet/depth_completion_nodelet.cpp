@@ -271,7 +271,7 @@ void DepthCompletionNodelet::accept(FrameInput frame) {
     if (frame.stamps_jumped_back && last_stamp_) {
       // One warning per jump: the frames after it are newer than this one again.
       NODELET_WARN("stamps jumped back by %.3f s (a looped or restarted source): the stale-frame rule restarts at %.3f",
-                   (*last_stamp_ - frame.header.stamp).toSec(), frame.header.stamp.toSec());
+                   seconds_between(frame.header.stamp, *last_stamp_), frame.header.stamp.toSec());
       if (tf_buffer_) tf_buffer_->clear();  // its transforms belong to the old timeline
     }
     last_stamp_ = frame.header.stamp;
