@@ -106,14 +106,23 @@ if(TARGET endoddc_ros_messages_corpus_test)
   target_include_directories(endoddc_ros_messages_corpus_test PRIVATE "${PROJECT_SOURCE_DIR}/fuzz")
 endif()
 
-# The trainer's ranks under the real torchrun in every launch mode (Debian: python3-torch).
-if(TARGET endoddc_distributed_test)
-  find_program(ENDODDC_TORCHRUN torchrun)
-  if(ENDODDC_TORCHRUN)
-    endoddc_register_test(script torchrun_launch_modes bash "${CMAKE_CURRENT_SOURCE_DIR}/train/torchrun_launch_modes.sh"
-      "$<TARGET_FILE:endoddc_distributed_test>")
-    set_tests_properties(${ENDODDC_CTEST_NAME} PROPERTIES TIMEOUT 900)
-  endif()
+# The trainer's ranks under the real torchrun in every launch mode. The torchrun must be the one of
+# the libtorch in use (the agent's store and the ranks' must speak one TCPStore protocol): a PyPI
+# wheel's own, beside the libtorch given by Torch_DIR; else the one on PATH (Debian's python3-torch
+# for Debian's libtorch).
+if(endoddc_torch_prefix)
+  find_program(ENDODDC_TORCHRUN torchrun HINTS "${endoddc_torch_prefix}/../../../../bin" NO_DEFAULT_PATH)
+endif()
+find_program(ENDODDC_TORCHRUN torchrun)
+if(ENDODDC_TORCHRUN AND TARGET endoddc_distributed_test)
+  endoddc_register_test(script torchrun_launch_modes bash "${CMAKE_CURRENT_SOURCE_DIR}/train/torchrun_launch_modes.sh"
+    "$<TARGET_FILE:endoddc_distributed_test>" "${ENDODDC_TORCHRUN}")
+  set_tests_properties(${ENDODDC_CTEST_NAME} PROPERTIES TIMEOUT 900)
+endif()
+if(ENDODDC_TORCHRUN AND TARGET endoddc_trainer_test)
+  endoddc_register_test(script torchrun_training_ranks bash "${CMAKE_CURRENT_SOURCE_DIR}/train/torchrun_training_ranks.sh"
+    "$<TARGET_FILE:endoddc_trainer_test>" "${ENDODDC_TORCHRUN}")
+  set_tests_properties(${ENDODDC_CTEST_NAME} PROPERTIES TIMEOUT 900)
 endif()
 
 # The layering check passes on this tree and rejects an upward include (diffusion naming model/).

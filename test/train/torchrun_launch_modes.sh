@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# torchrun_launch_modes.sh DISTRIBUTED_TEST
+# torchrun_launch_modes.sh DISTRIBUTED_TEST [TORCHRUN]
 # Two ranks of DistributedChild (test/train/distributed_test.cpp: a gradient all-reduce, a
 # parameter broadcast, a barrier) under the real torchrun, in each of its launch modes:
 #   --standalone; static two-node (two torchrun agents, --nnodes 2 --node_rank N --master_addr,
@@ -7,6 +7,7 @@
 # The nodes are two agents on the loopback. Each mode must finish within its timeout.
 set -uo pipefail
 binary="$1"
+torchrun="${2:-torchrun}"  # the torchrun of the libtorch the binary links
 export ENDODDC_DISTRIBUTED_CHILD=1 OMP_NUM_THREADS=1
 free_port() { python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
 log="$(mktemp -d)"
@@ -30,12 +31,12 @@ check() {  # check MODE STATUS LOG...: the agents exited 0 and both ranks' child
   fi
 }
 
-timeout 180 torchrun --standalone --nnodes 1 --nproc_per_node 2 "${child[@]}" >"$log/standalone.log" 2>&1
+timeout 180 "$torchrun" --standalone --nnodes 1 --nproc_per_node 2 "${child[@]}" >"$log/standalone.log" 2>&1
 check standalone $? "$log/standalone.log"
 
 port="$(free_port)"
 for node in 0 1; do
-  timeout 180 torchrun --nnodes 2 --node_rank "$node" --nproc_per_node 1 --master_addr 127.0.0.1 \
+  timeout 180 "$torchrun" --nnodes 2 --node_rank "$node" --nproc_per_node 1 --master_addr 127.0.0.1 \
     --master_port "$port" "${child[@]}" >"$log/static$node.log" 2>&1 &
   pids[node]=$!
 done
@@ -45,7 +46,7 @@ check "static two-node (--master_addr, --node_rank)" "$status" "$log/static0.log
 
 port="$(free_port)"
 for node in 0 1; do
-  timeout 180 torchrun --nnodes 2 --nproc_per_node 1 --rdzv_backend c10d --rdzv_endpoint "127.0.0.1:$port" \
+  timeout 180 "$torchrun" --nnodes 2 --nproc_per_node 1 --rdzv_backend c10d --rdzv_endpoint "127.0.0.1:$port" \
     --rdzv_id endoddc_test "${child[@]}" >"$log/c10d$node.log" 2>&1 &
   pids[node]=$!
 done

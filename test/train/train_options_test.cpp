@@ -63,6 +63,7 @@ max_consecutive_nonfinite: 9
 seed: 11
 device: cuda:1
 threads: 1
+collective_timeout_s: 90
 out_dir: runs/test
 )";
 
@@ -114,6 +115,7 @@ void expect_every_key(const TrainOptions& o) {
   EXPECT_EQ(o.seed, 11u);
   EXPECT_EQ(o.device, "cuda:1");
   EXPECT_EQ(o.threads, 1);
+  EXPECT_EQ(o.collective_timeout_s, 90.0);
   EXPECT_EQ(o.out_dir, "runs/test");
 }
 
@@ -204,6 +206,8 @@ TEST(TrainOptions, InvalidValuesNameTheKey) {
       {"device: gpu", "'device'"},
       {"device: 'cuda:'", "'device'"},
       {"threads: 0", "'threads'"},
+      {"collective_timeout_s: 0", "'collective_timeout_s'"},
+      {"collective_timeout_s: .inf", "'collective_timeout_s'"},
       {"out_dir: ''", "'out_dir'"},
   };
   for (const auto& [document, key] : cases) {

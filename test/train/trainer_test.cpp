@@ -17,6 +17,7 @@
 #include "endoddc/model/model_weights.h"
 #include "endoddc/pipeline/completion_pipeline.h"
 #include "endoddc/train/checkpoint.h"
+#include "child_process.h"
 
 namespace endoddc::train {
 namespace {
@@ -348,68 +349,52 @@ TEST(Trainer, TwoRanksStayIdenticalAndFollowOneProcessOnTheSameGlobalBatch) {
 }
 
 
-// One rank's activations turn non-finite at chosen steps (its input is poisoned, so BatchNorm's
-// running statistics see NaN): both ranks skip exactly those steps, nobody waits in a collective
-// the other skipped (a hang would end in the Communicator's timeout, an error here), and the final
-// parameters and buffers are bit for bit those of a run in which both ranks skip the same steps by
-// their loss.
-TEST(Trainer, ARankWithNonFiniteActivationsMakesEveryRankSkipTheSameSteps) {
-  if (!gloo_available()) GTEST_SKIP() << "this libtorch has no Gloo";
-  TempDir dir("poisoned");
-  auto base = deterministic_tiny_options(dir.path, dir / "unused", 4);
-  base.max_steps = 4;
-  base.batch_size = 1;
-  base.data.val_frames = 0;
-  base.data.augment = false;
-  base.checkpoint_every_steps = 0;
-  const std::set<int64_t> poisoned_steps{2, 3};
-  // run(poison): two rank threads; poison = true: rank 1's input is NaN at the poisoned steps,
-  // false: both ranks' losses are NaN there. Returns each rank's skipped steps and final state.
-  struct RankResult {
-    std::vector<int64_t> skipped;
-    std::map<std::string, torch::Tensor> state;
-    std::string error;
+// The runs of the non-finite-step tests: 4 steps of one image per rank, no validation; rank 1's
+// input poisoned (NaN, so BatchNorm's running statistics see it) at kPoisonedSteps, or, for the
+// reference, every rank's loss made NaN at those steps.
+const std::set<int64_t> kPoisonedSteps{2, 3};
+
+TrainOptions nonfinite_run_options(const fs::path& dir, const fs::path& out_dir) {
+  auto options = deterministic_tiny_options(dir, out_dir, 4);
+  options.max_steps = 4;
+  options.batch_size = 1;
+  options.data.val_frames = 0;
+  options.data.augment = false;
+  options.checkpoint_every_steps = 0;
+  return options;
+}
+
+struct RankResult {
+  std::vector<int64_t> skipped;
+  std::map<std::string, torch::Tensor> state;  ///< parameters and buffers at the end
+  std::string error;
+};
+
+TrainerHooks nonfinite_run_hooks(bool poison, int rank, RankResult& result) {
+  auto hooks = quiet_hooks();
+  if (poison && rank == 1) {
+    hooks.input_override = [](int64_t step, const torch::Tensor& rgb) {
+      return kPoisonedSteps.count(step) ? rgb * std::numeric_limits<float>::quiet_NaN() : rgb;
+    };
+  } else if (!poison) {
+    hooks.loss_override = [](int64_t step, const torch::Tensor& total) {
+      return kPoisonedSteps.count(step) ? total * std::numeric_limits<double>::quiet_NaN() : total;
+    };
+  }
+  hooks.on_step = [&result](const StepRecord& r) {
+    if (r.skipped) result.skipped.push_back(r.step);
   };
-  auto run = [&](bool poison, int port, const std::string& name) {
-    std::vector<RankResult> results(2);
-    std::vector<std::thread> ranks;
-    for (int rank = 0; rank < 2; ++rank) {
-      ranks.emplace_back([&, rank] {
-        try {
-          const auto context = loopback_rank(rank, port);
-          auto options = base;
-          options.out_dir = dir / (name + std::to_string(rank));
-          auto hooks = quiet_hooks();
-          if (poison && rank == 1) {
-            hooks.input_override = [&](int64_t step, const torch::Tensor& rgb) {
-              return poisoned_steps.count(step) ? rgb * std::numeric_limits<float>::quiet_NaN() : rgb;
-            };
-          } else if (!poison) {
-            hooks.loss_override = [&](int64_t step, const torch::Tensor& total) {
-              return poisoned_steps.count(step) ? total * std::numeric_limits<double>::quiet_NaN() : total;
-            };
-          }
-          hooks.on_step = [&results, rank](const StepRecord& r) {
-            if (r.skipped) results[rank].skipped.push_back(r.step);
-          };
-          hooks.on_finish = [&results, rank](torch::nn::Module& model) {
-            for (const auto& p : model.named_parameters()) results[rank].state[p.key()] = p.value().detach().clone();
-            for (const auto& b : model.named_buffers()) results[rank].state[b.key()] = b.value().detach().clone();
-          };
-          Trainer(options, false, context, hooks).run();
-        } catch (const std::exception& e) {
-          results[rank].error = e.what();
-        }
-      });
-    }
-    for (auto& t : ranks) t.join();
-    return results;
+  hooks.on_finish = [&result](torch::nn::Module& model) {
+    for (const auto& p : model.named_parameters()) result.state[p.key()] = p.value().detach().clone();
+    for (const auto& b : model.named_buffers()) result.state[b.key()] = b.value().detach().clone();
   };
-  const int port = free_port();
-  const auto poisoned = run(true, port, "poisoned");
-  const auto reference = run(false, port + 1, "reference");
-  const std::vector<int64_t> expected(poisoned_steps.begin(), poisoned_steps.end());
-  for (int rank = 0; rank < 2; ++rank) {
+  return hooks;
+}
+
+// Both ranks skipped exactly kPoisonedSteps and end bit for bit where the reference ends, finite.
+void expect_same_skips_and_state(const std::vector<RankResult>& poisoned, const std::vector<RankResult>& reference) {
+  const std::vector<int64_t> expected(kPoisonedSteps.begin(), kPoisonedSteps.end());
+  for (size_t rank = 0; rank < poisoned.size(); ++rank) {
     ASSERT_EQ(poisoned[rank].error, "") << "rank " << rank;
     ASSERT_EQ(reference[rank].error, "") << "rank " << rank;
     EXPECT_EQ(poisoned[rank].skipped, expected) << "rank " << rank;
@@ -424,6 +409,162 @@ TEST(Trainer, ARankWithNonFiniteActivationsMakesEveryRankSkipTheSameSteps) {
     }
     EXPECT_GT(running, 0);
   }
+}
+
+// One rank's activations turn non-finite at chosen steps: both ranks skip exactly those steps,
+// nobody waits in a collective the other skipped (a hang would end in the Communicator's timeout,
+// an error here), and the final parameters and buffers are bit for bit those of a run in which
+// both ranks skip the same steps by their loss. The ranks are threads here;
+// test/train/torchrun_training_ranks.sh runs the same under torchrun, as processes.
+TEST(Trainer, ARankWithNonFiniteActivationsMakesEveryRankSkipTheSameSteps) {
+  if (!gloo_available()) GTEST_SKIP() << "this libtorch has no Gloo";
+  TempDir dir("poisoned");
+  const auto base = nonfinite_run_options(dir.path, dir / "unused");
+  auto run = [&](bool poison, int port, const std::string& name) {
+    std::vector<RankResult> results(2);
+    std::vector<std::thread> ranks;
+    for (int rank = 0; rank < 2; ++rank) {
+      ranks.emplace_back([&, rank] {
+        try {
+          auto options = base;
+          options.out_dir = dir / (name + std::to_string(rank));
+          Trainer(options, false, loopback_rank(rank, port), nonfinite_run_hooks(poison, rank, results[rank])).run();
+        } catch (const std::exception& e) {
+          results[rank].error = e.what();
+        }
+      });
+    }
+    for (auto& t : ranks) t.join();
+    return results;
+  };
+  const int port = free_port();
+  const auto poisoned = run(true, port, "poisoned");
+  const auto reference = run(false, port + 1, "reference");
+  expect_same_skips_and_state(poisoned, reference);
+}
+
+// Resuming with a checkpoint folder per rank (local disks): only rank 0 wrote checkpoints, so
+// rank 1 would start at step 0 while rank 0 goes on from step 2. Both ranks stop before the first
+// step with the reason instead; with rank 0's checkpoints copied to rank 1 they resume together.
+TEST(Trainer, RanksThatWouldResumeFromDifferentStepsStopWithTheReason) {
+  if (!gloo_available()) GTEST_SKIP() << "this libtorch has no Gloo";
+  TempDir dir("resume_ranks");
+  auto base = nonfinite_run_options(dir.path, dir / "unused");
+  base.max_steps = 2;
+  base.checkpoint_every_steps = 1;
+  auto run = [&](bool resume, int port) {
+    std::vector<std::string> errors(2);
+    std::vector<int64_t> first_step(2, -1);
+    std::vector<std::thread> ranks;
+    for (int rank = 0; rank < 2; ++rank) {
+      ranks.emplace_back([&, rank] {
+        try {
+          auto options = base;
+          options.out_dir = dir / ("rank" + std::to_string(rank));
+          auto hooks = quiet_hooks();
+          hooks.on_step = [&first_step, rank](const StepRecord& r) {
+            if (first_step[rank] < 0) first_step[rank] = r.step;
+          };
+          Trainer(options, resume, loopback_rank(rank, port), hooks).run();
+        } catch (const TrainingError& e) {
+          errors[rank] = e.what();
+        }
+      });
+    }
+    for (auto& t : ranks) t.join();
+    return std::make_pair(errors, first_step);
+  };
+  const int port = free_port();
+  const auto first = run(false, port);
+  ASSERT_EQ(first.first[0], "");
+  ASSERT_EQ(first.first[1], "");
+  ASSERT_FALSE(list_checkpoints(dir / "rank0/checkpoints").empty());
+  EXPECT_FALSE(fs::exists(dir / "rank1/checkpoints"));  // rank 0 alone writes
+
+  base.max_steps = 3;
+  const auto apart = run(true, port + 1);
+  EXPECT_NE(apart.first[1].find("rank 1 would go on from step 0 but rank 0 from step 2"), std::string::npos)
+      << apart.first[1];
+  EXPECT_NE(apart.first[0].find("1 rank(s) would go on from another step than rank 0's 2"), std::string::npos)
+      << apart.first[0];
+  EXPECT_NE(apart.first[0].find("copy rank 0's"), std::string::npos) << apart.first[0];
+  EXPECT_EQ(apart.second[0], -1);  // no step was taken
+  EXPECT_EQ(apart.second[1], -1);
+
+  fs::create_directories(dir / "rank1");
+  fs::copy(dir / "rank0/checkpoints", dir / "rank1/checkpoints", fs::copy_options::recursive);
+  const auto together = run(true, port + 2);
+  EXPECT_EQ(together.first[0], "");
+  EXPECT_EQ(together.first[1], "");
+  EXPECT_EQ(together.second[0], 3);
+  EXPECT_EQ(together.second[1], 3);
+}
+
+// A rank of a torchrun launch (test/train/torchrun_training_ranks.sh): ENDODDC_TRAINER_CHILD is
+// "poison" or "reference"; the rank writes its skipped steps and final state under
+// ENDODDC_TRAINER_CHILD_OUT/rank<R>/.
+TEST(TrainerChild, RunsARankOfATorchrunLaunch) {
+  const auto mode = test::env_or_empty("ENDODDC_TRAINER_CHILD");
+  if (mode.empty()) GTEST_SKIP() << "child mode of test/train/torchrun_training_ranks.sh only";
+  ASSERT_TRUE(mode == "poison" || mode == "reference" || mode == "draws") << mode;
+  const auto context = DistributedContext::from_environment();
+  ASSERT_TRUE(context.enabled());
+  const fs::path work = fs::path(test::env_or_empty("ENDODDC_TRAINER_CHILD_OUT")) / ("rank" + std::to_string(context.rank));
+  fs::create_directories(work);
+  RankResult result;
+  auto hooks = nonfinite_run_hooks(mode == "poison", context.rank, result);
+  std::ofstream draws(work / "draws.txt");
+  if (mode == "draws") {
+    // What libtorch's generator gives this rank at each step (before the forward).
+    hooks.loss_override = nullptr;
+    hooks.input_override = [&draws](int64_t step, const torch::Tensor& rgb) {
+      draws << step << " " << torch::rand({1}, torch::kDouble).item<double>() << "\n";
+      return rgb;
+    };
+  }
+  Trainer(nonfinite_run_options(work, work / "train"), false, context, hooks).run();
+  io::write_safetensors((work / "final.safetensors").string(), {result.state.begin(), result.state.end()});
+  std::ofstream skipped(work / "skipped.txt");
+  for (const auto step : result.skipped) skipped << step << "\n";
+}
+
+// The draws launch: at every step each rank drew something else, and every step differs.
+TEST(TrainerChild, EveryRankDrawsItsOwnRandomness) {
+  const fs::path root = test::env_or_empty("ENDODDC_TRAINER_COMPARE");
+  if (root.empty()) GTEST_SKIP() << "comparison step of test/train/torchrun_training_ranks.sh only";
+  std::vector<std::map<int64_t, double>> draws(2);
+  for (int rank = 0; rank < 2; ++rank) {
+    std::ifstream in(root / "draws" / ("rank" + std::to_string(rank)) / "draws.txt");
+    int64_t step = 0;
+    double value = 0.0;
+    while (in >> step >> value) draws[rank][step] = value;
+  }
+  ASSERT_EQ(draws[0].size(), 4u);
+  ASSERT_EQ(draws[1].size(), 4u);
+  std::set<double> seen;
+  for (const auto& [step, value] : draws[0]) {
+    EXPECT_NE(value, draws[1].at(step)) << "both ranks drew the same at step " << step;
+    seen.insert(value);
+    seen.insert(draws[1].at(step));
+  }
+  EXPECT_EQ(seen.size(), 8u);
+}
+
+// The comparison of the two launches (ENDODDC_TRAINER_COMPARE: the folder with poison/ and reference/).
+TEST(TrainerChild, ThePoisonedLaunchEndsWhereTheReferenceEnds) {
+  const fs::path root = test::env_or_empty("ENDODDC_TRAINER_COMPARE");
+  if (root.empty()) GTEST_SKIP() << "comparison step of test/train/torchrun_training_ranks.sh only";
+  auto load = [&](const std::string& mode) {
+    std::vector<RankResult> results(2);
+    for (int rank = 0; rank < 2; ++rank) {
+      const auto work = root / mode / ("rank" + std::to_string(rank));
+      results[rank].state = tensors_of((work / "final.safetensors").string());
+      std::ifstream skipped(work / "skipped.txt");
+      for (int64_t step = 0; skipped >> step;) results[rank].skipped.push_back(step);
+    }
+    return results;
+  };
+  expect_same_skips_and_state(load("poison"), load("reference"));
 }
 
 }  // namespace

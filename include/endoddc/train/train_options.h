@@ -92,6 +92,10 @@ struct TrainOptions {
   uint64_t seed = 43;  ///< run seed: initialisation, data order, per-step noise
   std::string device = "cpu";  ///< "cpu", "cuda" or "cuda:N"
   int64_t threads = 2;         ///< intra-op threads (DESIGN.md §1: small on shared cores)
+  /// Several ranks: how long a rank waits in a collective before the run fails with an error. The
+  /// other ranks wait this long while rank 0 validates and writes checkpoints, so it must exceed
+  /// the longest validation (the paper preset's on a CPU takes longer than Gloo's 10 minutes).
+  double collective_timeout_s = 1800.0;
   std::string out_dir = "runs/train";
 
   /// Throws std::invalid_argument whose message starts with the quoted dotted key of the first
@@ -181,6 +185,7 @@ void visit(V& v, TrainOptions& o) {
   v.field("seed", o.seed);
   v.field("device", o.device);
   v.field("threads", o.threads);
+  v.field("collective_timeout_s", o.collective_timeout_s);
   v.field("out_dir", o.out_dir);
 }
 

@@ -125,6 +125,7 @@ void TrainOptions::validate() const {
           checkpoint_every_steps);
   require(keep_checkpoints >= 1, "keep_checkpoints", "must be >= 1", keep_checkpoints);
   require(max_consecutive_nonfinite >= 1, "max_consecutive_nonfinite", "must be >= 1", max_consecutive_nonfinite);
+  require_finite_above(collective_timeout_s, 0.0, "collective_timeout_s");
   require(is_device_name(device), "device", "must be cpu, cuda or cuda:N", device);
   require(threads >= 1, "threads", "must be >= 1", threads);
   require(!out_dir.empty(), "out_dir", "must name the output folder", "\"\"");

@@ -39,6 +39,7 @@ using Clock = std::chrono::steady_clock;
 // Streams of data::mix_seed / derive_seed, so no two uses of the run seed draw the same numbers.
 constexpr uint64_t kValidationScenes = 0x76616c;  // validation scenes and samples differ from training
 constexpr uint64_t kStepNoise = 0x6e6f6973;       // per-step diffusion seeds
+constexpr uint64_t kStepRandom = 0x72616e64;      // per-step, per-rank seeds of libtorch's generator
 constexpr uint64_t kDataOrder = 0x6f726472;       // epoch sample orders
 
 // A dataset of DepthSample behind one interface, whatever its format.
@@ -187,6 +188,7 @@ struct Trainer::Impl {
 
   bool rank0() const { return context.rank == 0; }
   void prepare(bool resume);
+  void check_ranks_resumed_alike();
   data::DepthBatch load_batch(const std::vector<int64_t>& order, int64_t first) const;
   StepRecord step(const data::DepthBatch& batch, int64_t epoch, int64_t iteration, int64_t iters_per_epoch);
   double validate(int64_t epoch);
@@ -194,11 +196,40 @@ struct Trainer::Impl {
   int64_t checkpointed_step = -1;  // the same on every rank (collective decisions depend on it)
 };
 
+// Every rank must go on from where rank 0 goes on: only rank 0 writes checkpoints, so with a
+// local disk per node another rank finds none (or an older one) and would start elsewhere, with
+// its own progress and optimizer state. Rank 0's position is the reference; any other stops the
+// run on every rank, with the reason, before the first step.
+void Trainer::Impl::check_ranks_resumed_alike() {
+  if (context.world_size < 2) return;
+  const auto& p = state.progress;
+  const auto own = torch::tensor({static_cast<double>(p.step), static_cast<double>(p.epoch),
+                                  static_cast<double>(p.step_in_epoch)}, torch::kDouble);
+  std::vector<torch::Tensor> reference{own.clone()};
+  communicator->broadcast(reference, 0);
+  const bool differs = !torch::equal(own, reference[0]);
+  std::vector<torch::Tensor> flag{torch::tensor({differs ? 1.0 : 0.0}, torch::kDouble)};
+  communicator->all_reduce_sum(flag);
+  if (flag[0].item<double>() == 0.0) return;
+  const auto reference_step = static_cast<int64_t>(reference[0][0].item<double>());
+  throw TrainingError(
+      (differs ? "rank " + std::to_string(context.rank) + " would go on from step " + std::to_string(p.step) +
+                     " but rank 0 from step " + std::to_string(reference_step)
+               : std::to_string(static_cast<int64_t>(flag[0].item<double>())) +
+                     " rank(s) would go on from another step than rank 0's " + std::to_string(reference_step)) +
+      ": every rank must resume from rank 0's checkpoints (only rank 0 writes them). Give the ranks one "
+      "shared out_dir (a network file system), or copy rank 0's " + checkpoint_dir + " to every node, then --resume");
+}
+
 void Trainer::Impl::prepare(bool resume) {
   options.validate();
   if (options.threads > 0) torch::set_num_threads(static_cast<int>(options.threads));
-  device = pipeline::parse_device(options.device);
-  communicator = std::make_unique<Communicator>(context);
+  // "cuda" means this rank's own GPU: LOCAL_RANK's (torchrun starts one process per GPU of a node).
+  device = pipeline::parse_device(context.enabled() && options.device == "cuda"
+                                      ? "cuda:" + std::to_string(context.local_rank)
+                                      : options.device);
+  communicator = std::make_unique<Communicator>(
+      context, std::chrono::milliseconds(static_cast<int64_t>(options.collective_timeout_s * 1000.0)));
   checkpoint_dir = (fs::path(options.out_dir) / "checkpoints").string();
 
   // The same seed on every rank gives the same initialisation; the broadcast below makes sure.
@@ -245,6 +276,7 @@ void Trainer::Impl::prepare(bool resume) {
     }
   }
   broadcast_parameters(*communicator, *model);
+  check_ranks_resumed_alike();
   reducer = std::make_unique<GradientAllReducer>(*communicator, parameters);
 
   if (rank0()) {
@@ -274,6 +306,12 @@ data::DepthBatch Trainer::Impl::load_batch(const std::vector<int64_t>& order, in
 StepRecord Trainer::Impl::step(const data::DepthBatch& batch, int64_t epoch, int64_t iteration, int64_t iters_per_epoch) {
   StepRecord record;
   record.step = state.progress.step + 1;
+  // Every rank draws its own randomness (drop path and whatever else uses libtorch's generator),
+  // a function of the run seed, the step and the rank alone: ranks differ as data-parallel ranks
+  // should, and a resumed run draws what the unbroken one drew. The initial weights come from the
+  // run seed before any step, the same on every rank.
+  const uint64_t stream = static_cast<uint64_t>(record.step) * context.world_size + context.rank;
+  torch::manual_seed(diffusion::derive_seed(options.seed ^ kStepRandom, stream));
   record.epoch = epoch;
   record.lr = learning_rate(options, epoch, iteration, iters_per_epoch);
   for (auto& group : optimizer->param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(record.lr);
@@ -283,8 +321,7 @@ StepRecord Trainer::Impl::step(const data::DepthBatch& batch, int64_t epoch, int
   const auto sparse = batch.sparse_depth_mm.to(device);
   const auto gt = batch.gt_depth_mm.to(device);
   model::ForwardOptions forward;
-  forward.seed = diffusion::derive_seed(options.seed ^ kStepNoise,
-                                        static_cast<uint64_t>(record.step) * context.world_size + context.rank);
+  forward.seed = diffusion::derive_seed(options.seed ^ kStepNoise, stream);
   // The forward moves BatchNorm's running statistics; a skipped step must leave them as they were
   // (a non-finite activation would reach them, and from there checkpoints and model files).
   std::vector<torch::Tensor> buffers_before;
