@@ -110,18 +110,27 @@ endif()
 # the libtorch in use (the agent's store and the ranks' must speak one TCPStore protocol): a PyPI
 # wheel's own, beside the libtorch given by Torch_DIR; else the one on PATH (Debian's python3-torch
 # for Debian's libtorch).
+set(endoddc_torchrun "")
 if(endoddc_torch_prefix)
-  find_program(ENDODDC_TORCHRUN torchrun HINTS "${endoddc_torch_prefix}/../../../../bin" NO_DEFAULT_PATH)
+  find_program(ENDODDC_TORCHRUN_BESIDE_TORCH torchrun HINTS "${endoddc_torch_prefix}/../../../../bin" NO_DEFAULT_PATH)
+  if(ENDODDC_TORCHRUN_BESIDE_TORCH)
+    set(endoddc_torchrun "${ENDODDC_TORCHRUN_BESIDE_TORCH}")
+  endif()
 endif()
-find_program(ENDODDC_TORCHRUN torchrun)
-if(ENDODDC_TORCHRUN AND TARGET endoddc_distributed_test)
+if(NOT endoddc_torchrun)
+  find_program(ENDODDC_TORCHRUN torchrun)
+  if(ENDODDC_TORCHRUN)
+    set(endoddc_torchrun "${ENDODDC_TORCHRUN}")
+  endif()
+endif()
+if(endoddc_torchrun AND TARGET endoddc_distributed_test)
   endoddc_register_test(script torchrun_launch_modes bash "${CMAKE_CURRENT_SOURCE_DIR}/train/torchrun_launch_modes.sh"
-    "$<TARGET_FILE:endoddc_distributed_test>" "${ENDODDC_TORCHRUN}")
+    "$<TARGET_FILE:endoddc_distributed_test>" "${endoddc_torchrun}")
   set_tests_properties(${ENDODDC_CTEST_NAME} PROPERTIES TIMEOUT 900)
 endif()
-if(ENDODDC_TORCHRUN AND TARGET endoddc_trainer_test)
+if(endoddc_torchrun AND TARGET endoddc_trainer_test)
   endoddc_register_test(script torchrun_training_ranks bash "${CMAKE_CURRENT_SOURCE_DIR}/train/torchrun_training_ranks.sh"
-    "$<TARGET_FILE:endoddc_trainer_test>" "${ENDODDC_TORCHRUN}")
+    "$<TARGET_FILE:endoddc_trainer_test>" "${endoddc_torchrun}")
   set_tests_properties(${ENDODDC_CTEST_NAME} PROPERTIES TIMEOUT 900)
 endif()
 
