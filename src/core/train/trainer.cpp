@@ -189,6 +189,7 @@ struct Trainer::Impl {
   bool rank0() const { return context.rank == 0; }
   void prepare(bool resume);
   void check_ranks_resumed_alike();
+  int64_t ranks_where(bool condition);
   data::DepthBatch load_batch(const std::vector<int64_t>& order, int64_t first) const;
   StepRecord step(const data::DepthBatch& batch, int64_t epoch, int64_t iteration, int64_t iters_per_epoch);
   double validate(int64_t epoch);
@@ -200,6 +201,13 @@ struct Trainer::Impl {
 // local disk per node another rank finds none (or an older one) and would start elsewhere, with
 // its own progress and optimizer state. Rank 0's position is the reference; any other stops the
 // run on every rank, with the reason, before the first step.
+// How many ranks see `condition` (a collective: every rank calls it at the same point).
+int64_t Trainer::Impl::ranks_where(bool condition) {
+  std::vector<torch::Tensor> count{torch::tensor({condition ? 1.0 : 0.0}, torch::kDouble)};
+  communicator->all_reduce_sum(count);
+  return static_cast<int64_t>(count[0].item<double>());
+}
+
 void Trainer::Impl::check_ranks_resumed_alike() {
   if (context.world_size < 2) return;
   const auto& p = state.progress;
@@ -208,15 +216,14 @@ void Trainer::Impl::check_ranks_resumed_alike() {
   std::vector<torch::Tensor> reference{own.clone()};
   communicator->broadcast(reference, 0);
   const bool differs = !torch::equal(own, reference[0]);
-  std::vector<torch::Tensor> flag{torch::tensor({differs ? 1.0 : 0.0}, torch::kDouble)};
-  communicator->all_reduce_sum(flag);
-  if (flag[0].item<double>() == 0.0) return;
+  const int64_t differing = ranks_where(differs);
+  if (differing == 0) return;
   const auto reference_step = static_cast<int64_t>(reference[0][0].item<double>());
   throw TrainingError(
       (differs ? "rank " + std::to_string(context.rank) + " would go on from step " + std::to_string(p.step) +
                      " but rank 0 from step " + std::to_string(reference_step)
-               : std::to_string(static_cast<int64_t>(flag[0].item<double>())) +
-                     " rank(s) would go on from another step than rank 0's " + std::to_string(reference_step)) +
+               : std::to_string(differing) + " rank(s) would go on from another step than rank 0's " +
+                     std::to_string(reference_step)) +
       ": every rank must resume from rank 0's checkpoints (only rank 0 writes them). Give the ranks one "
       "shared out_dir (a network file system), or copy rank 0's " + checkpoint_dir + " to every node, then --resume");
 }
@@ -341,17 +348,12 @@ StepRecord Trainer::Impl::step(const data::DepthBatch& batch, int64_t epoch, int
   // it: a rank with a non-finite loss must not skip the gradient reduce the others are in. First
   // the losses (before backward), then the reduced gradients; every rank runs the same
   // collectives in the same order.
-  auto any_rank = [&](bool bad) {
-    std::vector<torch::Tensor> flag{torch::tensor({bad ? 1.0 : 0.0}, torch::kDouble)};
-    communicator->all_reduce_sum(flag);
-    return flag[0].item<double>() > 0.0;
-  };
-  record.skipped = any_rank(!std::isfinite(total.item<double>()));
+  record.skipped = ranks_where(!std::isfinite(total.item<double>())) > 0;
   if (!record.skipped) {
     total.backward();
     reducer->all_reduce();
     if (hooks.after_gradients) hooks.after_gradients(record.step, *model);
-    record.skipped = any_rank(!all_finite(parameters));
+    record.skipped = ranks_where(!all_finite(parameters)) > 0;
   }
   if (record.skipped) {
     optimizer->zero_grad();
