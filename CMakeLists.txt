@@ -100,11 +100,22 @@ configure_file(cmake/shipped_model.S.in "${CMAKE_CURRENT_BINARY_DIR}/shipped_mod
 target_sources(endoddc_core_pipeline PRIVATE "${CMAKE_CURRENT_BINARY_DIR}/shipped_model.S")
 set_source_files_properties("${CMAKE_CURRENT_BINARY_DIR}/shipped_model.S" PROPERTIES
   OBJECT_DEPENDS "${ENDODDC_SHIPPED_MODEL}")
-foreach(component IN ITEMS model pipeline)
+foreach(component IN ITEMS model pipeline train)
   if(ENDODDC_WITH_CUDA AND TARGET endoddc_core_${component})
     target_compile_definitions(endoddc_core_${component} PRIVATE ENDODDC_WITH_CUDA)
   endif()
 endforeach()
+# NCCL process groups for the trainer's ranks on GPUs: ProcessGroupNCCL.hpp includes nccl.h, which
+# a PyPI libtorch keeps in the nvidia-nccl wheel beside it (a system NCCL is found as well).
+if(ENDODDC_WITH_CUDA)
+  find_path(ENDODDC_NCCL_INCLUDE_DIR nccl.h HINTS "${endoddc_torch_prefix}/../nvidia/nccl/include")
+  if(ENDODDC_NCCL_INCLUDE_DIR)
+    target_include_directories(endoddc_core_train SYSTEM PRIVATE "${ENDODDC_NCCL_INCLUDE_DIR}")
+    message(STATUS "endoddc: NCCL header in ${ENDODDC_NCCL_INCLUDE_DIR}")
+  else()
+    message(STATUS "endoddc: no nccl.h: CUDA ranks train over Gloo")
+  endif()
+endif()
 
 # A component may include only the components it declares (and the header-only common/ floor).
 include(cmake/EndoddcLayering.cmake)
@@ -167,12 +178,31 @@ get_property(ENDODDC_EXECUTABLES GLOBAL PROPERTY ENDODDC_EXECUTABLES)
 install(TARGETS ${ENDODDC_EXECUTABLES} RUNTIME DESTINATION ${ENDODDC_BIN_DESTINATION})
 install(DIRECTORY config models DESTINATION ${ENDODDC_SHARE_DESTINATION})
 
+# The torchrun that launches the trainer's ranks (the tests, scripts/measure_training_throughput.sh)
+# must be the one of the libtorch in use (the agent's store and the ranks' must speak one TCPStore
+# protocol): a PyPI wheel's own, beside the libtorch given by Torch_DIR; else the one on PATH
+# (Debian's python3-torch for Debian's libtorch).
+set(endoddc_torchrun "")
+if(endoddc_torch_prefix)
+  find_program(ENDODDC_TORCHRUN_BESIDE_TORCH torchrun HINTS "${endoddc_torch_prefix}/../../../../bin" NO_DEFAULT_PATH)
+  if(ENDODDC_TORCHRUN_BESIDE_TORCH)
+    set(endoddc_torchrun "${ENDODDC_TORCHRUN_BESIDE_TORCH}")
+  endif()
+endif()
+if(NOT endoddc_torchrun)
+  find_program(ENDODDC_TORCHRUN torchrun)
+  if(ENDODDC_TORCHRUN)
+    set(endoddc_torchrun "${ENDODDC_TORCHRUN}")
+  endif()
+endif()
+
 # Where this build put its executables and (with catkin) its devel space, for the scripts
 # (scripts/build_layout.sh), whatever the layout: a plain build folder or a catkin workspace.
 file(GENERATE OUTPUT "${CMAKE_BINARY_DIR}/endoddc_layout.sh" CONTENT
 "# Written by CMake (endoddc): this build's layout, for scripts/build_layout.sh.
 ENDODDC_TOOLS_DIR='$<TARGET_FILE_DIR:endoddc_evaluate>'
 ENDODDC_DEVEL_SPACE='${CATKIN_DEVEL_PREFIX}'
+ENDODDC_TORCHRUN='${endoddc_torchrun}'
 ")
 
 if(ENDODDC_WITH_TESTS)

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The package as a robot team uses it: a fresh catkin workspace with endoddc in src/, catkin_make and
-# catkin_make install (tests off, to keep the build short); then, from the install space alone (a
-# clean environment that sources only install/setup.bash):
+# catkin_make install (tests off, to keep the build short); two torchrun ranks of the workspace's
+# endoddc_train, launched as the README does; then, from the install space alone (a clean
+# environment that sources only install/setup.bash):
 #   - rospack finds endoddc and lists its nodelet plugin;
 #   - a downstream package (test/workspace/endoddc_stats_listener), built in a second workspace on
 #     top of the install space, find_package(catkin REQUIRED COMPONENTS endoddc)s and uses
@@ -91,6 +92,18 @@ echo "check_workspace: catkin_make in $ws (tests off)"
 echo "check_workspace: built in $(( $(date +%s) - started )) s; catkin_make install"
 (cd "$ws" && catkin_make install -j"${ENDODDC_JOBS:-$(nproc)}" >"$parent/catkin_make_install.log" 2>&1) ||
   { tail -n 60 "$parent/catkin_make_install.log"; echo "check_workspace: FAIL: catkin_make install" >&2; exit 1; }
+# The README's torchrun launch in this layout: the trainer and the torchrun that the workspace
+# build's endoddc_layout.sh names, two ranks, two steps of the tiny preset.
+(
+  # shellcheck source=/dev/null
+  source "$ws/build/endoddc_layout.sh"
+  OMP_NUM_THREADS=1 "${ENDODDC_TORCHRUN:-torchrun}" --standalone --nproc_per_node=2 --redirects 2 --tee 1 \
+    --log_dir "$parent/torchrun" --no_python "$ENDODDC_TOOLS_DIR/endoddc_train" \
+    --config "$root/config/train/synthetic.yaml" --model tiny --frames 4 --val-frames 0 --batch-size 1 \
+    --max-steps 2 --threads 1 --quiet --out "$parent/ddp"
+) >"$parent/torchrun.log" 2>&1 && [ -f "$parent/ddp/model_last.safetensors" ] ||
+  { tail -n 40 "$parent/torchrun.log"; echo "check_workspace: FAIL: two torchrun ranks of the workspace's endoddc_train" >&2; exit 1; }
+echo "check_workspace: two torchrun ranks trained with the workspace's endoddc_train"
 env -i HOME="$HOME" PATH="/usr/bin:/bin" LANG=C.UTF-8 bash "$root/scripts/check_workspace.sh" --from-install "$ws" "$overlay"
 echo "check_workspace: passed in $(( $(date +%s) - started )) s"
 if $cleanup; then rm -rf "$parent"; fi

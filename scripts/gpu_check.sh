@@ -7,7 +7,9 @@
 #     without (the total as a user sees it), at the reference's 20 steps and the shipped 2 trailing;
 #   - bf16 and fp32 replayed as a CUDA graph, at both schedules;
 #   - channels-last A/B per stage (bf16, eager, per-stage times, 2 steps);
-#   - the shipped model in bf16 with a graph, its own schedule.
+#   - the shipped model in bf16 with a graph, its own schedule;
+#   - one GPU's training throughput: `paper` at 256x320, batch 2, fp32 and bf16 autocast
+#     (scripts/measure_training_throughput.sh; training.txt).
 # Results go to ${OUT:-build-cuda/gpu_check}: environment.txt, cuda_tests.txt, bench.jsonl (one JSON
 # object per run) and summary.txt (the table for the README).
 #   scripts/gpu_check.sh        (about 6 minutes on 16 cores, most of it the build)
@@ -33,7 +35,7 @@ export ENDODDC_JOBS="${ENDODDC_JOBS:-$(nproc)}"
   "$python" -c 'import torch; print("torch", torch.__version__, "cuda", torch.version.cuda, "cudnn", torch.backends.cudnn.version()); print(torch.cuda.get_device_name(0))' || true
 } >"$out/environment.txt" 2>&1
 tests=(endoddc_cuda_test endoddc_graphed_inference_test endoddc_shipped_model_test endoddc_completion_pipeline_test endoddc_behaviour_test)
-"$root/scripts/build_cuda_core.sh" --target "${tests[@]}" endoddc_bench 2>&1 | tail -n 5
+"$root/scripts/build_cuda_core.sh" --target "${tests[@]}" endoddc_bench endoddc_train 2>&1 | tail -n 5
 build="$ENDODDC_CUDA_BUILD_DIR"
 bin="$build"
 [ -x "$build/test/endoddc_cuda_test" ] && bin="$build/test"
@@ -82,6 +84,17 @@ done
 bench "shipped bf16 graph" --dtype bf16 --cuda-graphs --no-stage-timing
 bench "shipped fp32 eager" --dtype fp32 --no-stage-timing
 rm -f "$out/run.json" "$out/run.err"
+
+# Training on one GPU: images/s of the preset (`paper`) at 256x320, batch 2 (steps 3.. of 12).
+: >"$out/training.txt"
+for precision in fp32 bf16; do
+  ENDODDC_BUILD_DIR="$build" ENDODDC_TRAIN_DEVICE="${ENDODDC_BENCH_DEVICE:-cuda}" ENDODDC_TRAIN_PRECISION=$precision \
+    ENDODDC_TRAIN_RANKS=1 "$root/scripts/measure_training_throughput.sh" "$preset" "${ENDODDC_TRAIN_STEPS:-12}" \
+    >>"$out/training.txt" 2>&1 ||
+    echo "training, $precision: failed" >>"$out/training.txt"
+done
+cat "$out/training.txt"
+echo "training measured after $(($(date +%s) - started)) s"
 
 "$python" - "$out/bench.jsonl" >"$out/summary.txt" <<'EOF'
 import json, sys

@@ -1,33 +1,46 @@
 #!/usr/bin/env bash
 # Training images per second on this machine for a model (default: the shipped one's config), one
-# process and two ranks over Gloo (torchrun from Debian's python3-torch), from train_log.csv (the
-# mean over the steps after the first two, which pay for allocation).
+# process and two ranks (torchrun: the one of the build's libtorch), from train_log.csv (the mean
+# over the steps after the first two, which pay for allocation). The shipped run's config with
+# this model at the model's own input size (the shipped 128x160; the presets 256x320), batch 2 per
+# rank, no validation.
 #   scripts/measure_training_throughput.sh [MODEL_YAML_OR_PRESET] [STEPS]
+# Environment: ENDODDC_TRAIN_DEVICE (cpu; cuda: each rank on its own GPU), ENDODDC_TRAIN_PRECISION
+# (fp32 | bf16), ENDODDC_TRAIN_RANKS (the launches, "1 2"; "1" on a machine with one GPU),
+# ENDODDC_BUILD_DIR or ENDODDC_BIN_DIR (where endoddc_train is).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # shellcheck source=scripts/build_layout.sh
 source "$root/scripts/build_layout.sh"
 if [ -z "${ENDODDC_BIN_DIR:-}" ]; then endoddc_load_layout "${ENDODDC_BUILD_DIR:-$root/build}"; fi
 bin="${ENDODDC_BIN_DIR:-$ENDODDC_TOOLS_DIR}"
-model="${1:-$root/config/model/cpu.yaml}"
+torchrun="${ENDODDC_TORCHRUN:-torchrun}"
+model="${1:-$root/config/model/cpu_prefill.yaml}"
+label="${model#"$root"/}"
 steps="${2:-12}"
+device="${ENDODDC_TRAIN_DEVICE:-cpu}"
+precision="${ENDODDC_TRAIN_PRECISION:-fp32}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-# The shipped run's config with this model, at the model's own input size (config/model/cpu.yaml:
-# 128x160; the presets: 256x320), without validation.
 height=256 width=320
-case "$model" in *cpu.yaml) height=128 width=160 ;; esac
+case "$model" in *cpu*.yaml) height=128 width=160 ;; esac
 sed -e "s|^model: .*|model: $model|" -e "s|^  height: .*|  height: $height|" -e "s|^  width: .*|  width: $width|" \
   -e "s|^  val_frames: .*|  val_frames: 0|" "$root/config/train/shipped.yaml" > "$work/config.yaml"
-config="$work/config.yaml"
+train=("$bin/endoddc_train" --config "$work/config.yaml" --max-steps "$steps" --device "$device"
+       --precision "$precision" --quiet)
 
 mean_rate() {  # images/s over steps 3.. of a train_log.csv
-  /usr/bin/python3 -c "import csv,sys; r=[float(x['images_per_s']) for x in csv.DictReader(open(sys.argv[1]))][2:]; print(f'{sum(r)/len(r):.3f}')" "$1"
+  "${PYTHON:-python3}" -c "import csv,sys; r=[float(x['images_per_s']) for x in csv.DictReader(open(sys.argv[1]))][2:]; print(f'{sum(r)/len(r):.3f}')" "$1"
 }
-"$bin/endoddc_train" --config "$config" --max-steps "$steps" \
-  --threads 2 --out "$work/one" > /dev/null 2>&1
-echo "one process, 2 threads: $(mean_rate "$work/one/train_log.csv") images/s"
-torchrun --standalone --nproc_per_node=2 --redirects 2 --tee 1 --log_dir "$work/torchrun" --no_python \
-  "$bin/endoddc_train" --config "$config" --max-steps "$steps" \
-  --threads 1 --out "$work/two" > /dev/null 2>&1
-echo "two ranks (Gloo), 1 thread each: $(mean_rate "$work/two/train_log.csv") images/s (all ranks)"
+for ranks in ${ENDODDC_TRAIN_RANKS:-1 2}; do
+  if [ "$ranks" = 1 ]; then
+    # One process: both cores as intra-op threads (on a GPU, the host threads matter little).
+    "${train[@]}" --threads 2 --out "$work/one" > "$work/one.log" 2>&1 || { tail -n 20 "$work/one.log"; exit 1; }
+    echo "$label, $device $precision, one process, 2 threads: $(mean_rate "$work/one/train_log.csv") images/s"
+  else
+    "$torchrun" --standalone --nproc_per_node="$ranks" --redirects 2 --tee 1 --log_dir "$work/torchrun" --no_python \
+      "${train[@]}" --threads 1 --out "$work/ranks$ranks" > "$work/ranks$ranks.log" 2>&1 ||
+      { tail -n 20 "$work/ranks$ranks.log"; exit 1; }
+    echo "$label, $device $precision, $ranks ranks, 1 thread each: $(mean_rate "$work/ranks$ranks/train_log.csv") images/s (all ranks)"
+  fi
+done

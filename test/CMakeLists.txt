@@ -106,32 +106,24 @@ if(TARGET endoddc_ros_messages_corpus_test)
   target_include_directories(endoddc_ros_messages_corpus_test PRIVATE "${PROJECT_SOURCE_DIR}/fuzz")
 endif()
 
-# The trainer's ranks under the real torchrun in every launch mode. The torchrun must be the one of
-# the libtorch in use (the agent's store and the ranks' must speak one TCPStore protocol): a PyPI
-# wheel's own, beside the libtorch given by Torch_DIR; else the one on PATH (Debian's python3-torch
-# for Debian's libtorch).
-set(endoddc_torchrun "")
-if(endoddc_torch_prefix)
-  find_program(ENDODDC_TORCHRUN_BESIDE_TORCH torchrun HINTS "${endoddc_torch_prefix}/../../../../bin" NO_DEFAULT_PATH)
-  if(ENDODDC_TORCHRUN_BESIDE_TORCH)
-    set(endoddc_torchrun "${ENDODDC_TORCHRUN_BESIDE_TORCH}")
-  endif()
-endif()
-if(NOT endoddc_torchrun)
-  find_program(ENDODDC_TORCHRUN torchrun)
-  if(ENDODDC_TORCHRUN)
-    set(endoddc_torchrun "${ENDODDC_TORCHRUN}")
-  endif()
-endif()
+# The trainer's ranks under the real torchrun (endoddc_torchrun: CMakeLists.txt) in every launch mode.
+# torchrun 1.13's --standalone rendezvous always takes localhost:29400, so these tests never run
+# at the same time (RESOURCE_LOCK).
 if(endoddc_torchrun AND TARGET endoddc_distributed_test)
   endoddc_register_test(script torchrun_launch_modes bash "${CMAKE_CURRENT_SOURCE_DIR}/train/torchrun_launch_modes.sh"
     "$<TARGET_FILE:endoddc_distributed_test>" "${endoddc_torchrun}")
-  set_tests_properties(${ENDODDC_CTEST_NAME} PROPERTIES TIMEOUT 900)
+  set_tests_properties(${ENDODDC_CTEST_NAME} PROPERTIES TIMEOUT 900 RESOURCE_LOCK torchrun_standalone_port)
 endif()
 if(endoddc_torchrun AND TARGET endoddc_trainer_test)
   endoddc_register_test(script torchrun_training_ranks bash "${CMAKE_CURRENT_SOURCE_DIR}/train/torchrun_training_ranks.sh"
     "$<TARGET_FILE:endoddc_trainer_test>" "${endoddc_torchrun}")
-  set_tests_properties(${ENDODDC_CTEST_NAME} PROPERTIES TIMEOUT 900)
+  set_tests_properties(${ENDODDC_CTEST_NAME} PROPERTIES TIMEOUT 900 RESOURCE_LOCK torchrun_standalone_port)
+endif()
+# One rank SIGKILLed mid-epoch: torchrun's restart resumes to the unbroken run's model files.
+if(endoddc_torchrun AND TARGET endoddc_train)
+  endoddc_register_test(script torchrun_fault_restart bash "${CMAKE_CURRENT_SOURCE_DIR}/train/torchrun_fault_restart.sh"
+    "$<TARGET_FILE:endoddc_train>" "${endoddc_torchrun}")
+  set_tests_properties(${ENDODDC_CTEST_NAME} PROPERTIES TIMEOUT 900 RESOURCE_LOCK torchrun_standalone_port)
 endif()
 
 # The layering check passes on this tree and rejects an upward include (diffusion naming model/).

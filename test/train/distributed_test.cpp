@@ -174,6 +174,38 @@ TEST(Communicator, GlooIsAvailableWhereLibtorchHasIt) {
 #endif
 }
 
+TEST(Communicator, NcclIsAvailableWhereLibtorchHasIt) {
+#ifdef USE_C10D_NCCL
+  // A CUDA libtorch with c10d NCCL (PyPI's wheel): only nccl.h can be missing.
+  EXPECT_TRUE(nccl_available()) << "libtorch has NCCL but nccl.h was not found at build time";
+#else
+  EXPECT_FALSE(nccl_available());
+#endif
+}
+
+// An NCCL group needs NCCL in the build and a GPU for the rank: without either, joining fails at
+// once with the reason, before it would wait for any peer.
+TEST(Communicator, NcclWithoutNcclOrWithoutAGpuIsAClearError) {
+  if (nccl_available() && torch::cuda::is_available()) GTEST_SKIP() << "this machine can run NCCL ranks";
+  DistributedContext context;
+  context.rank = 0;
+  context.world_size = 2;
+  context.master_port = 1;  // never reached
+  try {
+    Communicator(context, std::chrono::seconds(2), CommunicatorBackend::kNccl);
+    FAIL() << "joined an NCCL group without " << (nccl_available() ? "a GPU" : "NCCL");
+  } catch (const DistributedError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("rank 0 of 2"), std::string::npos) << what;
+    EXPECT_NE(what.find(nccl_available() ? "NCCL needs one GPU per rank" : "this build has no NCCL"),
+              std::string::npos) << what;
+  }
+  // A world of one needs neither: its collectives are no-ops on the CPU.
+  Communicator single(DistributedContext{}, std::chrono::seconds(2), CommunicatorBackend::kNccl);
+  EXPECT_EQ(single.world_size(), 1);
+  EXPECT_TRUE(single.device().is_cpu());
+}
+
 class GlooTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -249,6 +281,38 @@ TEST_F(GlooTest, BroadcastMakesParametersAndBuffersEqual) {
     for (size_t i = 0; i < got.size(); ++i) EXPECT_TRUE(torch::equal(got[i].second, want[i].second)) << got[i].first;
     // The parameters are still the module's own tensors, trainable.
     for (const auto& p : model->parameters()) EXPECT_TRUE(p.requires_grad());
+  });
+}
+
+TEST_F(GlooTest, AveragedBuffersAreTheRanksMeanAndParametersStay) {
+  // Three ranks with their own BatchNorm statistics and parameters (set by hand, see above).
+  const auto fill = [](torch::nn::Module& module, int rank) {
+    torch::NoGradGuard no_grad;
+    for (auto& p : module.parameters()) p.fill_(static_cast<double>(rank));
+    for (auto& b : module.buffers()) {
+      if (b.is_floating_point()) {
+        b.copy_(torch::arange(b.numel(), b.options()).view(b.sizes()) + 0.25 * rank);
+      } else {
+        b.fill_(5);  // num_batches_tracked, the same on every rank
+      }
+    }
+  };
+  run_ranks(3, [&](Communicator& c) {
+    torch::nn::Sequential model(torch::nn::Linear(3, 4), torch::nn::BatchNorm1d(4), torch::nn::BatchNorm1d(4));
+    fill(*model, c.rank());
+    average_buffers(c, *model, /*bucket_bytes=*/24);  // several buckets
+    int64_t floating = 0;
+    for (const auto& b : model->buffers()) {
+      if (!b.is_floating_point()) {
+        EXPECT_EQ(b.item<int64_t>(), 5);
+        continue;
+      }
+      ++floating;
+      // (0 + 0.25 + 0.5) / 3 above the per-element ramp, on every rank.
+      EXPECT_TRUE(torch::allclose(b, torch::arange(b.numel(), b.options()).view(b.sizes()) + 0.25, 0.0, 1e-6));
+    }
+    EXPECT_EQ(floating, 4);  // running mean and variance of both norms
+    for (const auto& p : model->parameters()) EXPECT_TRUE(torch::equal(p, torch::full_like(p, c.rank())));
   });
 }
 

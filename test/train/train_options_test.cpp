@@ -62,6 +62,7 @@ keep_checkpoints: 4
 max_consecutive_nonfinite: 9
 seed: 11
 device: cuda:1
+precision: bf16
 threads: 1
 collective_timeout_s: 90
 out_dir: runs/test
@@ -114,6 +115,7 @@ void expect_every_key(const TrainOptions& o) {
   EXPECT_EQ(o.max_consecutive_nonfinite, 9);
   EXPECT_EQ(o.seed, 11u);
   EXPECT_EQ(o.device, "cuda:1");
+  EXPECT_EQ(o.precision, "bf16");
   EXPECT_EQ(o.threads, 1);
   EXPECT_EQ(o.collective_timeout_s, 90.0);
   EXPECT_EQ(o.out_dir, "runs/test");
@@ -205,6 +207,7 @@ TEST(TrainOptions, InvalidValuesNameTheKey) {
       {"max_consecutive_nonfinite: 0", "'max_consecutive_nonfinite'"},
       {"device: gpu", "'device'"},
       {"device: 'cuda:'", "'device'"},
+      {"precision: fp16", "'precision'"},
       {"threads: 0", "'threads'"},
       {"collective_timeout_s: 0", "'collective_timeout_s'"},
       {"collective_timeout_s: .inf", "'collective_timeout_s'"},

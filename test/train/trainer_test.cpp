@@ -280,6 +280,39 @@ DistributedContext loopback_rank(int rank, int port) {
   return context;
 }
 
+// bf16 autocast (the GPU check's training measurement) on the CPU's autocast: the first step's
+// loss is fp32's within bf16's precision, every step is finite, and the weights stay float32.
+TEST(Trainer, Bf16AutocastTrainsNearFp32WithFloat32Weights) {
+  TempDir dir("bf16");
+  auto run = [&](const std::string& precision) {
+    auto options = deterministic_tiny_options(dir.path, dir / precision, 9);
+    options.precision = precision;
+    options.max_steps = 3;
+    options.data.val_frames = 0;
+    options.checkpoint_every_steps = 0;
+    std::vector<double> losses;
+    std::vector<torch::ScalarType> weight_types;
+    auto hooks = quiet_hooks();
+    hooks.on_step = [&losses](const StepRecord& r) {
+      EXPECT_FALSE(r.skipped) << "step " << r.step;
+      losses.push_back(r.total);
+    };
+    hooks.on_finish = [&weight_types](torch::nn::Module& model) {
+      for (const auto& p : model.parameters()) weight_types.push_back(p.scalar_type());
+    };
+    Trainer(options, false, {}, hooks).run();
+    for (const auto type : weight_types) EXPECT_EQ(type, torch::kFloat);
+    return losses;
+  };
+  const auto fp32 = run("fp32");
+  const auto bf16 = run("bf16");
+  ASSERT_EQ(bf16.size(), 3u);
+  for (const double loss : bf16) EXPECT_TRUE(std::isfinite(loss));
+  std::cout << "first-step loss: fp32 " << fp32[0] << ", bf16 " << bf16[0] << "\n";
+  EXPECT_NEAR(bf16[0] / fp32[0], 1.0, 0.05);
+  EXPECT_NE(bf16[0], fp32[0]);  // autocast did run in bf16
+}
+
 TEST(Trainer, TwoRanksStayIdenticalAndFollowOneProcessOnTheSameGlobalBatch) {
   if (!gloo_available()) GTEST_SKIP() << "this libtorch has no Gloo";
   TempDir dir("ranks");
@@ -304,7 +337,7 @@ TEST(Trainer, TwoRanksStayIdenticalAndFollowOneProcessOnTheSameGlobalBatch) {
   const int port = free_port();
   std::vector<std::string> errors(2);
   std::vector<torch::Tensor> rank_gradient(2);
-  std::vector<std::map<std::string, torch::Tensor>> trained(2);
+  std::vector<std::map<std::string, torch::Tensor>> trained(2), own_statistics(2), written_statistics(2);
   std::vector<std::thread> ranks;
   for (int rank = 0; rank < 2; ++rank) {
     // Two ranks over Gloo on 127.0.0.1: threads of this process, one process group each.
@@ -314,11 +347,16 @@ TEST(Trainer, TwoRanksStayIdenticalAndFollowOneProcessOnTheSameGlobalBatch) {
         auto options = ranked;
         options.out_dir = dir / ("rank" + std::to_string(rank));
         auto hooks = quiet_hooks();
-        hooks.after_gradients = [&rank_gradient, rank](int64_t step, torch::nn::Module& model) {
+        hooks.after_gradients = [&, rank](int64_t step, torch::nn::Module& model) {
           if (step == 1) rank_gradient[rank] = flat_gradients(model);
+          // After the last forward: the BatchNorm statistics of this rank's own samples.
+          if (step == 2) {
+            for (const auto& b : model.named_buffers()) own_statistics[rank][b.key()] = b.value().detach().clone();
+          }
         };
-        hooks.on_finish = [&trained, rank](torch::nn::Module& model) {
+        hooks.on_finish = [&trained, &written_statistics, rank](torch::nn::Module& model) {
           for (const auto& p : model.named_parameters()) trained[rank][p.key()] = p.value().detach().clone();
+          for (const auto& b : model.named_buffers()) written_statistics[rank][b.key()] = b.value().detach().clone();
         };
         Trainer(options, false, context, hooks).run();
       } catch (const std::exception& e) {
@@ -335,6 +373,26 @@ TEST(Trainer, TwoRanksStayIdenticalAndFollowOneProcessOnTheSameGlobalBatch) {
   for (const auto& [name, tensor] : trained[0]) EXPECT_TRUE(torch::equal(tensor, trained[1].at(name))) << name;
   EXPECT_TRUE(fs::exists(dir / "rank0/model_last.safetensors"));
   EXPECT_FALSE(fs::exists(dir / "rank1/model_last.safetensors"));
+  // Each rank's BatchNorm statistics follow its own sample; what the final checkpoint and
+  // model_last hold, on both ranks, is their mean (integer counters stay as they are).
+  int64_t differed = 0;
+  ASSERT_EQ(own_statistics[0].size(), written_statistics[0].size());
+  for (const auto& [name, written] : written_statistics[0]) {
+    const auto& own0 = own_statistics[0].at(name);
+    const auto& own1 = own_statistics[1].at(name);
+    EXPECT_TRUE(torch::equal(written, written_statistics[1].at(name))) << name;
+    if (!written.is_floating_point()) {
+      EXPECT_TRUE(torch::equal(written, own0)) << name;
+      continue;
+    }
+    differed += !torch::equal(own0, own1);
+    EXPECT_TRUE(torch::equal(written, (own0 + own1) / 2.0)) << name;
+  }
+  EXPECT_GT(differed, 10);
+  const auto saved = tensors_of(dir / "rank0/model_last.safetensors");
+  for (const auto& [name, written] : written_statistics[0]) {
+    if (saved.count(name)) EXPECT_TRUE(torch::equal(saved.at(name), written)) << name;
+  }
   // Against one process on the same two samples: the averaged gradient points the same way and has
   // about the same size (per-rank BatchNorm statistics are the only difference).
   ASSERT_EQ(single_gradient.sizes(), rank_gradient[0].sizes());

@@ -1,14 +1,16 @@
-// Data-parallel training over libtorch's own c10d process groups (DESIGN.md §7).
+// Data-parallel training over libtorch's own c10d process groups (DESIGN.md §7): Gloo on the CPU,
+// NCCL between GPUs where libtorch has it.
 //
 // Launched by the standard `torchrun --no_python` (Debian: `/usr/bin/torchrun` from python3-torch),
 // which sets RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR and MASTER_PORT; without them the trainer is
-// one process. The ranks meet at a c10d::TCPStore at MASTER_ADDR:MASTER_PORT and join a Gloo
-// process group through it, following torchrun's store contract as torch's env:// does: where
-// torchrun's agent already serves that store (TORCHELASTIC_USE_AGENT_STORE=True: a static
-// multi-node rendezvous) every rank is its client, under the prefix /worker/attempt_<restart>;
-// otherwise (--standalone, c10d rendezvous, a hand launch) rank 0 serves it. Gloo needs a libtorch built with USE_C10D_GLOO (Debian's is) and gloo's
-// headers (Debian: libgloo-dev) at build time; without them this still builds and a multi-rank
-// Communicator throws DistributedError saying so.
+// one process. The ranks meet at a c10d::TCPStore at MASTER_ADDR:MASTER_PORT and join a process
+// group through it, following torchrun's store contract as torch's env:// does: where torchrun's
+// agent already serves that store (TORCHELASTIC_USE_AGENT_STORE=True: a static multi-node
+// rendezvous) every rank is its client, under the prefix /worker/attempt_<restart>; otherwise
+// (--standalone, c10d rendezvous, a hand launch) rank 0 serves it. Gloo needs a libtorch built
+// with USE_C10D_GLOO (Debian's is) and gloo's headers (Debian: libgloo-dev) at build time; NCCL
+// a CUDA libtorch with USE_C10D_NCCL and nccl.h. Without them this still builds, and a multi-rank
+// Communicator of the missing backend throws DistributedError saying so.
 #pragma once
 
 #include <chrono>
@@ -35,6 +37,15 @@ class DistributedError : public std::runtime_error {
 /// Whether this build can create Gloo process groups (libtorch with c10d Gloo + gloo's headers).
 bool gloo_available();
 
+/// Whether this build can create NCCL process groups: a CUDA libtorch with c10d NCCL
+/// (USE_C10D_NCCL) and NCCL's header (PyPI: the nvidia-nccl wheel beside torch). A world of NCCL
+/// ranks still needs one GPU per rank at run time.
+bool nccl_available();
+
+/// How the ranks exchange tensors: Gloo over host memory (any machine), or NCCL between GPUs
+/// (DESIGN.md §7; tensors stay on the device).
+enum class CommunicatorBackend { kGloo, kNccl };
+
 /// The place of this process in a torchrun launch.
 struct DistributedContext {
   int rank = 0;
@@ -60,24 +71,30 @@ struct DistributedContext {
   static DistributedContext from_variables(const std::map<std::string, std::string>& variables);
 };
 
-/// A Gloo process group of all ranks (or a no-op group of one process). Collectives block until
-/// every rank has called them, in the same order with the same tensor sizes.
-/// Tensors passed to the collectives must be dense, contiguous CPU tensors (Gloo on the CPU).
+/// A process group of all ranks, Gloo or NCCL (or a no-op group of one process). Collectives block
+/// until every rank has called them, in the same order with the same tensor sizes.
+/// Tensors passed to the collectives must be dense and contiguous; one that is not on device()
+/// (Gloo: the CPU; NCCL: this rank's GPU) travels there and back for the collective.
 class Communicator {
  public:
   /// A world of one: every collective returns at once and leaves the tensors unchanged.
   Communicator();
-  /// Joins the group of `context` (a no-op group when !context.enabled()): rank 0 serves the
-  /// TCPStore, all ranks connect within `timeout`, which also bounds every later collective.
-  /// Throws DistributedError (no Gloo in this build, connection failure, timeout).
+  /// Joins the group of `context` (a no-op group when !context.enabled()) through torchrun's
+  /// store, all ranks connecting within `timeout`, which also bounds every later collective.
+  /// kNccl puts this rank on cuda:LOCAL_RANK. Throws DistributedError (the backend missing from
+  /// this build, no such GPU, connection failure, timeout).
   explicit Communicator(const DistributedContext& context,
-                        std::chrono::milliseconds timeout = std::chrono::minutes(10));
+                        std::chrono::milliseconds timeout = std::chrono::minutes(10),
+                        CommunicatorBackend backend = CommunicatorBackend::kGloo);
   ~Communicator();
   Communicator(const Communicator&) = delete;
   Communicator& operator=(const Communicator&) = delete;
 
   int rank() const { return rank_; }
   int world_size() const { return world_size_; }
+  CommunicatorBackend backend() const { return backend_; }
+  /// Where the collectives' tensors live without a copy: the CPU for Gloo, the GPU for NCCL.
+  torch::Device device() const { return device_; }
 
   /// In place: every tensor becomes the element-wise sum over all ranks (identical on every rank).
   void all_reduce_sum(std::vector<torch::Tensor>& tensors);
@@ -91,6 +108,8 @@ class Communicator {
   std::unique_ptr<Group> group_;
   int rank_ = 0;
   int world_size_ = 1;
+  CommunicatorBackend backend_ = CommunicatorBackend::kGloo;
+  torch::Device device_{torch::kCPU};
 };
 
 /// The default bucket size of the gradient all-reduce (as torch's DDP).
@@ -102,7 +121,8 @@ inline constexpr int64_t kDefaultBucketBytes = 25 * 1024 * 1024;
 ///
 /// A parameter without a gradient on some ranks counts as a zero gradient there; a parameter
 /// without a gradient on every rank keeps none (so AdamW skips it, as in a single process).
-/// Gradients on an accelerator are reduced through host buffers (Gloo reduces host memory).
+/// Buckets are built on the communicator's device: with Gloo, gradients on a GPU travel through
+/// host buffers; with NCCL they stay on the GPU.
 class GradientAllReducer {
  public:
   /// `parameters`: the same list, in the same order, on every rank (e.g. model->parameters()).
@@ -127,6 +147,14 @@ class GradientAllReducer {
 /// must have the same tensors (names, shapes, dtypes) on every rank.
 void broadcast_parameters(Communicator& communicator, torch::nn::Module& module, int root = 0,
                           int64_t bucket_bytes = kDefaultBucketBytes);
+
+/// Makes every rank's floating-point buffers (BatchNorm's running statistics) their mean over all
+/// ranks, in buckets like GradientAllReducer. Without SyncBatchNorm each rank's statistics follow
+/// its own samples; the trainer averages them before every validation and checkpoint, so what is
+/// evaluated and written is the statistics of all ranks' data, the same on every rank. Integer
+/// buffers (num_batches_tracked, equal on every rank) are left alone.
+void average_buffers(Communicator& communicator, torch::nn::Module& module,
+                     int64_t bucket_bytes = kDefaultBucketBytes);
 
 /// The sample order of one epoch for one rank, as torch's DistributedSampler (shuffle, no
 /// drop_last): a permutation of 0..num_samples-1 drawn from (seed, epoch), padded by wrapping to a

@@ -91,6 +91,9 @@ struct TrainOptions {
   int64_t max_consecutive_nonfinite = 5;
   uint64_t seed = 43;  ///< run seed: initialisation, data order, per-step noise
   std::string device = "cpu";  ///< "cpu", "cuda" or "cuda:N"
+  /// "fp32", or "bf16": the forward under autocast (weights, gradients and the optimizer stay
+  /// float32). fp16 is not offered: it would need loss scaling.
+  std::string precision = "fp32";
   int64_t threads = 2;         ///< intra-op threads (DESIGN.md §1: small on shared cores)
   /// Several ranks: how long a rank waits in a collective before the run fails with an error. The
   /// other ranks wait this long while rank 0 validates and writes checkpoints, so it must exceed
@@ -184,6 +187,7 @@ void visit(V& v, TrainOptions& o) {
   v.field("max_consecutive_nonfinite", o.max_consecutive_nonfinite);
   v.field("seed", o.seed);
   v.field("device", o.device);
+  v.field("precision", o.precision);
   v.field("threads", o.threads);
   v.field("collective_timeout_s", o.collective_timeout_s);
   v.field("out_dir", o.out_dir);

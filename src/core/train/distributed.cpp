@@ -7,16 +7,31 @@
 #include "endoddc/diffusion/seeded_noise.h"
 #include "endoddc/io/state_dict.h"
 
+#include <torch/version.h>
+
 // libtorch defines USE_C10D_GLOO when it is built with Gloo (Debian's is, through the torch_cpu
 // target's compile definitions); ProcessGroupGloo.hpp then still needs gloo's own headers.
 #if defined(USE_C10D_GLOO) && __has_include(<torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>) && \
     __has_include(<gloo/context.h>)
 #define ENDODDC_HAS_GLOO 1
-#include <torch/csrc/distributed/c10d/PrefixStore.hpp>
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
-#include <torch/csrc/distributed/c10d/TCPStore.hpp>
 #else
 #define ENDODDC_HAS_GLOO 0
+#endif
+// A CUDA libtorch defines USE_C10D_NCCL (the torch_cuda target); ProcessGroupNCCL.hpp includes
+// nccl.h (PyPI: the nvidia-nccl wheel, whose include folder CMakeLists.txt adds). The API used
+// here is libtorch 2's.
+#if defined(ENDODDC_WITH_CUDA) && defined(USE_C10D_NCCL) && TORCH_VERSION_MAJOR >= 2 && \
+    __has_include(<torch/csrc/distributed/c10d/ProcessGroupNCCL.hpp>) && __has_include(<nccl.h>)
+#define ENDODDC_HAS_NCCL 1
+#include <c10/cuda/CUDAFunctions.h>
+#include <torch/csrc/distributed/c10d/ProcessGroupNCCL.hpp>
+#else
+#define ENDODDC_HAS_NCCL 0
+#endif
+#if ENDODDC_HAS_GLOO || ENDODDC_HAS_NCCL
+#include <torch/csrc/distributed/c10d/PrefixStore.hpp>
+#include <torch/csrc/distributed/c10d/TCPStore.hpp>
 #endif
 
 namespace endoddc::train {
@@ -65,13 +80,14 @@ std::vector<std::vector<size_t>> plan_buckets(const std::vector<torch::Tensor>& 
   return buckets;
 }
 
-// One contiguous CPU buffer of a bucket: Gloo reduces host memory, so tensors on an accelerator
-// travel through the host (one copy per bucket each way).
-torch::Tensor flatten_bucket(const std::vector<torch::Tensor>& tensors, const std::vector<size_t>& bucket) {
+// One contiguous buffer of a bucket on the communicator's device: with Gloo (host memory) tensors
+// on a GPU travel through the host, one copy per bucket each way; with NCCL they stay put.
+torch::Tensor flatten_bucket(const std::vector<torch::Tensor>& tensors, const std::vector<size_t>& bucket,
+                             torch::Device device) {
   std::vector<torch::Tensor> flat;
   flat.reserve(bucket.size());
   for (const size_t i : bucket) flat.push_back(tensors[i].reshape({-1}));
-  return torch::cat(flat).to(torch::kCPU).contiguous();
+  return torch::cat(flat).to(device).contiguous();
 }
 
 void unflatten_bucket(const torch::Tensor& buffer, std::vector<torch::Tensor>& tensors,
@@ -84,12 +100,25 @@ void unflatten_bucket(const torch::Tensor& buffer, std::vector<torch::Tensor>& t
   }
 }
 
-// Gloo on the CPU: collectives see dense contiguous CPU tensors.
 void check_tensors(const std::vector<torch::Tensor>& tensors, const char* who) {
   for (const auto& t : tensors) {
     TORCH_CHECK(t.defined(), who, ": undefined tensor");
-    TORCH_CHECK(t.device().is_cpu(), who, ": Gloo collectives here take CPU tensors, got one on ", t.device());
     TORCH_CHECK(t.is_contiguous() && t.layout() == torch::kStrided, who, ": tensors must be dense and contiguous");
+  }
+}
+
+// Runs `collective` on each tensor where the group reduces (Gloo: host memory; NCCL: the rank's
+// GPU); a tensor elsewhere travels there and back.
+template <typename Collective>
+void on_group_device(std::vector<torch::Tensor>& tensors, torch::Device device, Collective collective) {
+  for (auto& tensor : tensors) {
+    if (tensor.device() == device) {
+      collective(tensor);
+      continue;
+    }
+    auto staged = tensor.to(device).contiguous();
+    collective(staged);
+    tensor.copy_(staged);
   }
 }
 
@@ -106,6 +135,7 @@ uint64_t bounded(uint64_t stream_seed, uint64_t& counter, uint64_t bound) {
 }  // namespace
 
 bool gloo_available() { return ENDODDC_HAS_GLOO != 0; }
+bool nccl_available() { return ENDODDC_HAS_NCCL != 0; }
 
 DistributedContext DistributedContext::from_environment() {
   std::map<std::string, std::string> variables;
@@ -163,11 +193,49 @@ DistributedContext DistributedContext::from_variables(const std::map<std::string
   return context;
 }
 
-#if ENDODDC_HAS_GLOO
+namespace {
+
+[[noreturn]] void throw_missing_backend(const DistributedContext& context, CommunicatorBackend backend) {
+  throw DistributedError(
+      rank_label(context.rank, context.world_size) +
+      (backend == CommunicatorBackend::kNccl
+           ? ": this build has no NCCL process groups (needs a CUDA libtorch with USE_C10D_NCCL and NCCL's "
+             "nccl.h at build time); train on the CPU with Gloo or rebuild"
+           : ": this build has no Gloo process groups (needs a libtorch with USE_C10D_GLOO and gloo's "
+             "headers, Debian: libgloo-dev); run one process or rebuild"));
+}
+
+}  // namespace
+
+#if ENDODDC_HAS_GLOO || ENDODDC_HAS_NCCL
 
 struct Communicator::Group {
   c10::intrusive_ptr<c10d::Store> store;
-  c10::intrusive_ptr<c10d::ProcessGroupGloo> group;
+#if ENDODDC_HAS_GLOO
+  c10::intrusive_ptr<c10d::ProcessGroupGloo> gloo;
+#endif
+#if ENDODDC_HAS_NCCL
+  c10::intrusive_ptr<c10d::ProcessGroupNCCL> nccl;
+#endif
+
+  // Runs one collective, `start(process_group)`, on this group's backend to completion (NCCL: the
+  // current stream waits for it), turning c10d's, gloo's and NCCL's errors into DistributedError.
+  template <typename Start>
+  void run(const char* what, int rank, int world_size, Start start) {
+    try {
+#if ENDODDC_HAS_NCCL
+      if (nccl) {
+        start(*nccl)->wait();
+        return;
+      }
+#endif
+#if ENDODDC_HAS_GLOO
+      if (gloo) start(*gloo)->wait();
+#endif
+    } catch (const std::exception& e) {
+      throw DistributedError(rank_label(rank, world_size) + ": " + what + " failed: " + e.what());
+    }
+  }
 };
 
 namespace {
@@ -176,22 +244,26 @@ bool is_loopback(const std::string& address) {
   return address == "localhost" || address.rfind("127.", 0) == 0 || address == "::1";
 }
 
-// Runs one collective to completion, turning c10d's and gloo's errors into DistributedError.
-template <typename Start>
-void run_collective(const char* what, int rank, int world_size, Start start) {
-  try {
-    auto work = start();
-    work->wait();
-  } catch (const std::exception& e) {
-    throw DistributedError(rank_label(rank, world_size) + ": " + what + " failed: " + e.what());
-  }
-}
-
 }  // namespace
 
-Communicator::Communicator(const DistributedContext& context, std::chrono::milliseconds timeout)
-    : rank_(context.rank), world_size_(context.world_size) {
+Communicator::Communicator(const DistributedContext& context, std::chrono::milliseconds timeout,
+                           CommunicatorBackend backend)
+    : rank_(context.rank), world_size_(context.world_size), backend_(backend) {
   if (!context.enabled()) return;
+  if (backend == CommunicatorBackend::kNccl ? !nccl_available() : !gloo_available()) {
+    throw_missing_backend(context, backend);
+  }
+  const std::string label = rank_label(context.rank, context.world_size);
+  if (backend == CommunicatorBackend::kNccl) {
+    // One GPU per rank, LOCAL_RANK's, checked before anything waits on the peers.
+    const auto devices = torch::cuda::is_available() ? static_cast<int>(torch::cuda::device_count()) : 0;
+    if (context.local_rank >= devices) {
+      throw DistributedError(label + ": NCCL needs one GPU per rank of a node, but LOCAL_RANK " +
+                             std::to_string(context.local_rank) + " has none (this machine has " +
+                             std::to_string(devices) + " CUDA device(s))");
+    }
+    device_ = torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(context.local_rank));
+  }
   const std::string where = context.master_addr + ":" + std::to_string(context.master_port);
   try {
     // torchrun's store contract, as torch.distributed's env:// init keeps it: with the agent's
@@ -213,6 +285,17 @@ Communicator::Communicator(const DistributedContext& context, std::chrono::milli
       group->store = tcp_store;
     }
 
+#if ENDODDC_HAS_NCCL
+    if (backend == CommunicatorBackend::kNccl) {
+      c10::cuda::set_device(device_.index());
+      auto options = c10d::ProcessGroupNCCL::Options::create();
+      options->timeout = timeout;
+      group->nccl = c10::make_intrusive<c10d::ProcessGroupNCCL>(group->store, context.rank, context.world_size, options);
+      group_ = std::move(group);
+      return;
+    }
+#endif
+#if ENDODDC_HAS_GLOO
     auto options = c10d::ProcessGroupGloo::Options::create(timeout);
     // Every rank binds its Gloo transport to an address its peers reach: the loopback for a
     // single-machine launch, GLOO_SOCKET_IFNAME when set (as torch), else the host's own address.
@@ -224,60 +307,61 @@ Communicator::Communicator(const DistributedContext& context, std::chrono::milli
       options->devices.push_back(c10d::ProcessGroupGloo::createDefaultDevice());
     }
     options->threads = 2;
-    group->group = c10::make_intrusive<c10d::ProcessGroupGloo>(group->store, context.rank, context.world_size, options);
+    group->gloo = c10::make_intrusive<c10d::ProcessGroupGloo>(group->store, context.rank, context.world_size, options);
     group_ = std::move(group);
+#endif
   } catch (const DistributedError&) {
     throw;
   } catch (const std::exception& e) {
-    throw DistributedError(rank_label(context.rank, context.world_size) + ": cannot join the Gloo process group at " +
-                           where + ": " + e.what());
+    throw DistributedError(label + ": cannot join the " + (backend == CommunicatorBackend::kNccl ? "NCCL" : "Gloo") +
+                           " process group at " + where + ": " + e.what());
   }
 }
 
 void Communicator::all_reduce_sum(std::vector<torch::Tensor>& tensors) {
   if (!group_ || tensors.empty()) return;
   check_tensors(tensors, "all_reduce_sum");
-  // One collective per tensor: Gloo's allreduce takes a list of *replicas* of one tensor.
-  for (auto& tensor : tensors) {
+  // One collective per tensor: c10d's allreduce takes a list of *replicas* of one tensor.
+  on_group_device(tensors, device_, [&](torch::Tensor& tensor) {
     std::vector<at::Tensor> one{tensor};
-    run_collective("all_reduce", rank_, world_size_, [&] { return group_->group->allreduce(one); });
-  }
+    group_->run("all_reduce", rank_, world_size_, [&](auto& group) { return group.allreduce(one); });
+  });
 }
 
 void Communicator::broadcast(std::vector<torch::Tensor>& tensors, int root) {
   if (!group_ || tensors.empty()) return;
   TORCH_CHECK(root >= 0 && root < world_size_, "broadcast: root ", root, " outside [0, ", world_size_, ")");
   check_tensors(tensors, "broadcast");
-  for (auto& tensor : tensors) {
+  on_group_device(tensors, device_, [&](torch::Tensor& tensor) {
     std::vector<at::Tensor> one{tensor};
     c10d::BroadcastOptions options;
     options.rootRank = root;
-    run_collective("broadcast", rank_, world_size_, [&] { return group_->group->broadcast(one, options); });
-  }
+    group_->run("broadcast", rank_, world_size_, [&](auto& group) { return group.broadcast(one, options); });
+  });
 }
 
 void Communicator::barrier() {
   if (!group_) return;
-  run_collective("barrier", rank_, world_size_, [&] { return group_->group->barrier(); });
+  c10d::BarrierOptions options;
+  // NCCL's barrier is an all-reduce on a device: this rank's, not one guessed from the rank.
+  if (device_.is_cuda()) options.device_ids = {device_.index()};
+  group_->run("barrier", rank_, world_size_, [&](auto& group) { return group.barrier(options); });
 }
 
-#else  // !ENDODDC_HAS_GLOO
+#else  // neither Gloo nor NCCL
 
 struct Communicator::Group {};
 
-Communicator::Communicator(const DistributedContext& context, std::chrono::milliseconds)
-    : rank_(context.rank), world_size_(context.world_size) {
-  if (!context.enabled()) return;
-  throw DistributedError(rank_label(context.rank, context.world_size) +
-                         ": this build has no Gloo process groups (needs a libtorch with USE_C10D_GLOO and gloo's "
-                         "headers, Debian: libgloo-dev); run one process or rebuild");
+Communicator::Communicator(const DistributedContext& context, std::chrono::milliseconds, CommunicatorBackend backend)
+    : rank_(context.rank), world_size_(context.world_size), backend_(backend) {
+  if (context.enabled()) throw_missing_backend(context, backend);
 }
 
 void Communicator::all_reduce_sum(std::vector<torch::Tensor>&) {}
 void Communicator::broadcast(std::vector<torch::Tensor>&, int) {}
 void Communicator::barrier() {}
 
-#endif  // ENDODDC_HAS_GLOO
+#endif  // ENDODDC_HAS_GLOO || ENDODDC_HAS_NCCL
 
 Communicator::Communicator() = default;
 Communicator::~Communicator() = default;
@@ -314,7 +398,7 @@ void GradientAllReducer::all_reduce() {
   buckets_ = plan_buckets(grads, reduced, bucket_bytes_);
   const double world = static_cast<double>(communicator_.world_size());
   for (const auto& bucket : buckets_) {
-    std::vector<torch::Tensor> buffer{flatten_bucket(grads, bucket)};
+    std::vector<torch::Tensor> buffer{flatten_bucket(grads, bucket, communicator_.device())};
     communicator_.all_reduce_sum(buffer);
     buffer[0].div_(world);
     unflatten_bucket(buffer[0], grads, bucket);
@@ -330,9 +414,28 @@ void broadcast_parameters(Communicator& communicator, torch::nn::Module& module,
   std::vector<size_t> indices(tensors.size());
   std::iota(indices.begin(), indices.end(), size_t{0});
   for (const auto& bucket : plan_buckets(tensors, indices, bucket_bytes)) {
-    std::vector<torch::Tensor> buffer{flatten_bucket(tensors, bucket)};
+    std::vector<torch::Tensor> buffer{flatten_bucket(tensors, bucket, communicator.device())};
     communicator.broadcast(buffer, root);
     unflatten_bucket(buffer[0], tensors, bucket);
+  }
+}
+
+void average_buffers(Communicator& communicator, torch::nn::Module& module, int64_t bucket_bytes) {
+  if (communicator.world_size() <= 1) return;
+  TORCH_CHECK(bucket_bytes > 0, "average_buffers: bucket_bytes must be > 0");
+  torch::NoGradGuard no_grad;
+  std::vector<torch::Tensor> buffers;
+  for (const auto& b : module.buffers()) {
+    if (b.is_floating_point()) buffers.push_back(b);
+  }
+  std::vector<size_t> indices(buffers.size());
+  std::iota(indices.begin(), indices.end(), size_t{0});
+  const double world = static_cast<double>(communicator.world_size());
+  for (const auto& bucket : plan_buckets(buffers, indices, bucket_bytes)) {
+    std::vector<torch::Tensor> buffer{flatten_bucket(buffers, bucket, communicator.device())};
+    communicator.all_reduce_sum(buffer);
+    buffer[0].div_(world);
+    unflatten_bucket(buffer[0], buffers, bucket);
   }
 }
 

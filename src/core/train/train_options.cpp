@@ -127,6 +127,8 @@ void TrainOptions::validate() const {
   require(max_consecutive_nonfinite >= 1, "max_consecutive_nonfinite", "must be >= 1", max_consecutive_nonfinite);
   require_finite_above(collective_timeout_s, 0.0, "collective_timeout_s");
   require(is_device_name(device), "device", "must be cpu, cuda or cuda:N", device);
+  require(precision == "fp32" || precision == "bf16", "precision",
+          "must be fp32 or bf16 (fp16 would need loss scaling, which the trainer does not do)", precision);
   require(threads >= 1, "threads", "must be >= 1", threads);
   require(!out_dir.empty(), "out_dir", "must name the output folder", "\"\"");
 }

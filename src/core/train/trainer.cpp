@@ -26,6 +26,7 @@
 #include "endoddc/model/model_weights.h"
 #include "endoddc/pipeline/completion_pipeline.h"
 #include "endoddc/pipeline/device.h"
+#include "endoddc/pipeline/precision.h"
 #include "endoddc/train/checkpoint.h"
 #include "endoddc/train/depth_losses.h"
 #include "endoddc/train/lr_schedule.h"
@@ -176,6 +177,7 @@ struct Trainer::Impl {
   DistributedContext context;
   std::unique_ptr<Communicator> communicator;
   torch::Device device{torch::kCPU};
+  pipeline::Precision precision = pipeline::Precision::kFp32;
   model::EndoDdc model{nullptr};
   std::shared_ptr<torch::optim::AdamW> optimizer;
   std::vector<torch::Tensor> parameters;
@@ -235,8 +237,16 @@ void Trainer::Impl::prepare(bool resume) {
   device = pipeline::parse_device(context.enabled() && options.device == "cuda"
                                       ? "cuda:" + std::to_string(context.local_rank)
                                       : options.device);
+  // Ranks on GPUs exchange gradients with NCCL, device to device; Gloo (host memory) otherwise,
+  // also for GPUs where this libtorch has no NCCL.
+  const auto backend = device.is_cuda() && nccl_available() ? CommunicatorBackend::kNccl : CommunicatorBackend::kGloo;
+  if (context.enabled() && device.is_cuda() && backend == CommunicatorBackend::kGloo && rank0()) {
+    std::cerr << "endoddc_train: this build has no NCCL: gradients travel through the host over Gloo\n";
+  }
+  precision = pipeline::parse_precision(options.precision);
+  pipeline::check_precision_supported(precision, device);
   communicator = std::make_unique<Communicator>(
-      context, std::chrono::milliseconds(static_cast<int64_t>(options.collective_timeout_s * 1000.0)));
+      context, std::chrono::milliseconds(static_cast<int64_t>(options.collective_timeout_s * 1000.0)), backend);
   checkpoint_dir = (fs::path(options.out_dir) / "checkpoints").string();
 
   // The same seed on every rank gives the same initialisation; the broadcast below makes sure.
@@ -333,13 +343,25 @@ StepRecord Trainer::Impl::step(const data::DepthBatch& batch, int64_t epoch, int
   // (a non-finite activation would reach them, and from there checkpoints and model files).
   std::vector<torch::Tensor> buffers_before;
   for (const auto& b : model->buffers()) buffers_before.push_back(b.clone());
-  const auto out = model->forward_train(rgb, sparse, forward);
+  // Mixed precision covers the network alone: the losses compare in float32 (bf16 outputs promote).
+  const auto out = [&] {
+    const pipeline::AutocastScope autocast(precision, device);
+    return model->forward_train(rgb, sparse, forward);
+  }();
   const auto& loss = options.loss;
   const bool log_depth = model->options().depth_format == model::DepthFormat::kExp;
+  auto in_gt_dtype = [&gt](std::vector<torch::Tensor> tensors) {
+    for (auto& t : tensors) t = t.to(gt.scalar_type());
+    return tensors;
+  };
+  const auto depth_mm = in_gt_dtype(out.depth_mm);
   const auto terms = combine_losses(
-      seq_l1_loss(out.depth_mm, gt, loss.max_depth_mm, loss.gamma), seq_l2_loss(out.depth_mm, gt, loss.max_depth_mm, loss.gamma),
-      seq_grad_l1_loss(out.depth_grad, gt, loss.max_depth_mm, loss.gamma, log_depth, model::kGruDownsampleRate),
-      out.noise_predicted.defined() ? noise_loss(out.noise_predicted, out.noise_target) : torch::Tensor(),
+      seq_l1_loss(depth_mm, gt, loss.max_depth_mm, loss.gamma), seq_l2_loss(depth_mm, gt, loss.max_depth_mm, loss.gamma),
+      seq_grad_l1_loss(in_gt_dtype(out.depth_grad), gt, loss.max_depth_mm, loss.gamma, log_depth,
+                       model::kGruDownsampleRate),
+      out.noise_predicted.defined()
+          ? noise_loss(out.noise_predicted.to(gt.scalar_type()), out.noise_target.to(gt.scalar_type()))
+          : torch::Tensor(),
       loss.weights, options.batch_size);
   auto total = hooks.loss_override ? hooks.loss_override(record.step, terms.total) : terms.total;
 
@@ -407,6 +429,7 @@ double Trainer::Impl::validate(int64_t epoch) {
 
 std::string Trainer::Impl::save_checkpoint_now() {
   std::string path;
+  average_buffers(*communicator, *model);  // what is written holds every rank's statistics
   if (rank0()) {
     state.cpu_rng_state = capture_cpu_rng_state();
     path = save_checkpoint(checkpoint_dir, state, options.keep_checkpoints);
@@ -491,7 +514,9 @@ TrainResult Trainer::run() {
     }
     if (progress.step_in_epoch < iters_per_epoch) break;  // max_steps inside the epoch
     if (s.rank0() && s.hooks.progress_bar) std::cerr << "\n";
-    // The epoch is complete: validate, keep the best, and start the next epoch's position.
+    // The epoch is complete: validate, keep the best, and start the next epoch's position. The
+    // model validated is the one the checkpoint below holds: BatchNorm statistics of all ranks.
+    average_buffers(*s.communicator, *s.model);
     if (s.rank0()) {
       const double rmse = s.validate(epoch);
       if (std::isfinite(rmse)) {

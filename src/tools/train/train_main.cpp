@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   app.add_option("--max-steps", o.max_steps, "stop after this many optimizer steps");
   app.add_flag("--resume", resume, "continue from the newest good checkpoint in OUT/checkpoints");
   app.add_option("--device", o.device, "cpu | cuda | cuda:N");
+  app.add_option("--precision", o.precision, "fp32 | bf16 (autocast forward; float32 weights and optimizer)");
   app.add_option("--epochs", o.epochs, "epochs");
   app.add_option("--batch-size", o.batch_size, "samples per step and process");
   app.add_option("--lr", o.lr, "learning rate lr0");

@@ -18,6 +18,7 @@ train::TrainOptions resolve_train_options(const std::string& config_path, const 
   apply(options.out_dir, o.out_dir);
   apply(options.model, o.model);
   apply(options.device, o.device);
+  apply(options.precision, o.precision);
   apply(options.init_weights, o.init_weights);
   apply(options.init_prefix, o.init_prefix);
   apply(options.max_steps, o.max_steps);

@@ -11,7 +11,7 @@ namespace endoddc::tools {
 
 /// Command-line values that override the config file (unset = the file's value).
 struct TrainOverrides {
-  std::optional<std::string> out_dir, model, device, init_weights, init_prefix;
+  std::optional<std::string> out_dir, model, device, precision, init_weights, init_prefix;
   std::optional<int64_t> max_steps, epochs, batch_size, threads, workers, frames, val_frames, points;
   std::optional<double> lr;
   std::optional<uint64_t> seed;
