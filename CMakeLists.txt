@@ -106,9 +106,12 @@ foreach(component IN ITEMS model pipeline train)
   endif()
 endforeach()
 # NCCL process groups for the trainer's ranks on GPUs: ProcessGroupNCCL.hpp includes nccl.h, which
-# a PyPI libtorch keeps in the nvidia-nccl wheel beside it (a system NCCL is found as well).
+# a PyPI libtorch keeps in the nvidia-nccl wheel beside it. Only libtorch's own NCCL is searched:
+# the header's version macros shape ProcessGroupNCCL::Options, so another NCCL's would not match
+# the library (set ENDODDC_NCCL_INCLUDE_DIR to the NCCL a libtorch was built with).
 if(ENDODDC_WITH_CUDA)
-  find_path(ENDODDC_NCCL_INCLUDE_DIR nccl.h HINTS "${endoddc_torch_prefix}/../nvidia/nccl/include")
+  find_path(ENDODDC_NCCL_INCLUDE_DIR nccl.h
+    PATHS "${endoddc_torch_prefix}/../nvidia/nccl/include" "${endoddc_torch_prefix}/include" NO_DEFAULT_PATH)
   if(ENDODDC_NCCL_INCLUDE_DIR)
     target_include_directories(endoddc_core_train SYSTEM PRIVATE "${ENDODDC_NCCL_INCLUDE_DIR}")
     message(STATUS "endoddc: NCCL header in ${ENDODDC_NCCL_INCLUDE_DIR}")

@@ -94,6 +94,7 @@ echo "check_workspace: built in $(( $(date +%s) - started )) s; catkin_make inst
   { tail -n 60 "$parent/catkin_make_install.log"; echo "check_workspace: FAIL: catkin_make install" >&2; exit 1; }
 # The README's torchrun launch in this layout: the trainer and the torchrun that the workspace
 # build's endoddc_layout.sh names, two ranks, two steps of the tiny preset.
+rm -rf "$parent/ddp" "$parent/torchrun"
 (
   # shellcheck source=/dev/null
   source "$ws/build/endoddc_layout.sh"

@@ -12,12 +12,14 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # shellcheck source=scripts/build_layout.sh
 source "$root/scripts/build_layout.sh"
+requested_torchrun="${ENDODDC_TORCHRUN:-}"  # the caller's choice wins over the build's
 if [ -z "${ENDODDC_BIN_DIR:-}" ]; then endoddc_load_layout "${ENDODDC_BUILD_DIR:-$root/build}"; fi
 bin="${ENDODDC_BIN_DIR:-$ENDODDC_TOOLS_DIR}"
-torchrun="${ENDODDC_TORCHRUN:-torchrun}"
+torchrun="${requested_torchrun:-${ENDODDC_TORCHRUN:-torchrun}}"
 model="${1:-$root/config/model/cpu_prefill.yaml}"
 label="${model#"$root"/}"
 steps="${2:-12}"
+[ "$steps" -ge 3 ] 2>/dev/null || { echo "STEPS must be a number >= 3 (the first two are not counted)" >&2; exit 2; }
 device="${ENDODDC_TRAIN_DEVICE:-cpu}"
 precision="${ENDODDC_TRAIN_PRECISION:-fp32}"
 work="$(mktemp -d)"
@@ -36,11 +38,13 @@ for ranks in ${ENDODDC_TRAIN_RANKS:-1 2}; do
   if [ "$ranks" = 1 ]; then
     # One process: both cores as intra-op threads (on a GPU, the host threads matter little).
     "${train[@]}" --threads 2 --out "$work/one" > "$work/one.log" 2>&1 || { tail -n 20 "$work/one.log"; exit 1; }
-    echo "$label, $device $precision, one process, 2 threads: $(mean_rate "$work/one/train_log.csv") images/s"
+    rate="$(mean_rate "$work/one/train_log.csv")"
+    echo "$label, $device $precision, one process, 2 threads: $rate images/s"
   else
     "$torchrun" --standalone --nproc_per_node="$ranks" --redirects 2 --tee 1 --log_dir "$work/torchrun" --no_python \
       "${train[@]}" --threads 1 --out "$work/ranks$ranks" > "$work/ranks$ranks.log" 2>&1 ||
       { tail -n 20 "$work/ranks$ranks.log"; exit 1; }
-    echo "$label, $device $precision, $ranks ranks, 1 thread each: $(mean_rate "$work/ranks$ranks/train_log.csv") images/s (all ranks)"
+    rate="$(mean_rate "$work/ranks$ranks/train_log.csv")"
+    echo "$label, $device $precision, $ranks ranks, 1 thread each: $rate images/s (all ranks)"
   fi
 done

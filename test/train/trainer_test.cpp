@@ -301,11 +301,13 @@ TEST(Trainer, Bf16AutocastTrainsNearFp32WithFloat32Weights) {
       for (const auto& p : model.parameters()) weight_types.push_back(p.scalar_type());
     };
     Trainer(options, false, {}, hooks).run();
+    EXPECT_FALSE(weight_types.empty());
     for (const auto type : weight_types) EXPECT_EQ(type, torch::kFloat);
     return losses;
   };
   const auto fp32 = run("fp32");
   const auto bf16 = run("bf16");
+  ASSERT_EQ(fp32.size(), 3u);
   ASSERT_EQ(bf16.size(), 3u);
   for (const double loss : bf16) EXPECT_TRUE(std::isfinite(loss));
   std::cout << "first-step loss: fp32 " << fp32[0] << ", bf16 " << bf16[0] << "\n";

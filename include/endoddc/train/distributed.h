@@ -82,7 +82,9 @@ class Communicator {
   /// Joins the group of `context` (a no-op group when !context.enabled()) through torchrun's
   /// store, all ranks connecting within `timeout`, which also bounds every later collective.
   /// kNccl puts this rank on cuda:LOCAL_RANK. Throws DistributedError (the backend missing from
-  /// this build, no such GPU, connection failure, timeout).
+  /// this build, no such GPU, connection failure, timeout). With Gloo a collective that fails
+  /// (a peer gone, the timeout) throws DistributedError too; NCCL's collectives run on the GPU's
+  /// stream, and a failed one ends the process through NCCL's watchdog after `timeout`.
   explicit Communicator(const DistributedContext& context,
                         std::chrono::milliseconds timeout = std::chrono::minutes(10),
                         CommunicatorBackend backend = CommunicatorBackend::kGloo);
@@ -151,8 +153,9 @@ void broadcast_parameters(Communicator& communicator, torch::nn::Module& module,
 /// Makes every rank's floating-point buffers (BatchNorm's running statistics) their mean over all
 /// ranks, in buckets like GradientAllReducer. Without SyncBatchNorm each rank's statistics follow
 /// its own samples; the trainer averages them before every validation and checkpoint, so what is
-/// evaluated and written is the statistics of all ranks' data, the same on every rank. Integer
-/// buffers (num_batches_tracked, equal on every rank) are left alone.
+/// evaluated and written is the same on every rank and stands for all ranks' data (the mean of
+/// the ranks' variances leaves out the spread of their means). Integer buffers
+/// (num_batches_tracked, equal on every rank) are left alone.
 void average_buffers(Communicator& communicator, torch::nn::Module& module,
                      int64_t bucket_bytes = kDefaultBucketBytes);
 

@@ -364,7 +364,20 @@ void Communicator::barrier() {}
 #endif  // ENDODDC_HAS_GLOO || ENDODDC_HAS_NCCL
 
 Communicator::Communicator() = default;
-Communicator::~Communicator() = default;
+
+Communicator::~Communicator() {
+#if ENDODDC_HAS_NCCL
+  // libtorch 2 wants an NCCL group shut down before it is destroyed (its destructor warns and
+  // aborts the communicators otherwise).
+  if (group_ && group_->nccl) {
+    try {
+      group_->nccl->shutdown();
+    } catch (const std::exception&) {
+      // A group whose peers are gone cannot shut down cleanly; destruction aborts it instead.
+    }
+  }
+#endif
+}
 
 GradientAllReducer::GradientAllReducer(Communicator& communicator, std::vector<torch::Tensor> parameters,
                                        int64_t bucket_bytes)

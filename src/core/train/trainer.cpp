@@ -237,11 +237,15 @@ void Trainer::Impl::prepare(bool resume) {
   device = pipeline::parse_device(context.enabled() && options.device == "cuda"
                                       ? "cuda:" + std::to_string(context.local_rank)
                                       : options.device);
-  // Ranks on GPUs exchange gradients with NCCL, device to device; Gloo (host memory) otherwise,
-  // also for GPUs where this libtorch has no NCCL.
-  const auto backend = device.is_cuda() && nccl_available() ? CommunicatorBackend::kNccl : CommunicatorBackend::kGloo;
+  // Ranks each on their own GPU (cuda:LOCAL_RANK) exchange gradients with NCCL, device to device;
+  // Gloo through host memory otherwise: on the CPU, where this libtorch has no NCCL, and for ranks
+  // that share a GPU (an explicit cuda:N), which NCCL does not allow.
+  const bool own_gpu = device.is_cuda() && device.index() == context.local_rank &&
+                       context.local_rank < static_cast<int>(torch::cuda::device_count());
+  const auto backend = own_gpu && nccl_available() ? CommunicatorBackend::kNccl : CommunicatorBackend::kGloo;
   if (context.enabled() && device.is_cuda() && backend == CommunicatorBackend::kGloo && rank0()) {
-    std::cerr << "endoddc_train: this build has no NCCL: gradients travel through the host over Gloo\n";
+    std::cerr << "endoddc_train: " << (nccl_available() ? "ranks not each on their own GPU" : "this build has no NCCL")
+              << ": gradients travel through the host over Gloo\n";
   }
   precision = pipeline::parse_precision(options.precision);
   pipeline::check_precision_supported(precision, device);
