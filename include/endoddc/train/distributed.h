@@ -94,7 +94,6 @@ class Communicator {
 
   int rank() const { return rank_; }
   int world_size() const { return world_size_; }
-  CommunicatorBackend backend() const { return backend_; }
   /// Where the collectives' tensors live without a copy: the CPU for Gloo, the GPU for NCCL.
   torch::Device device() const { return device_; }
 
@@ -110,7 +109,6 @@ class Communicator {
   std::unique_ptr<Group> group_;
   int rank_ = 0;
   int world_size_ = 1;
-  CommunicatorBackend backend_ = CommunicatorBackend::kGloo;
   torch::Device device_{torch::kCPU};
 };
 

@@ -248,7 +248,7 @@ bool is_loopback(const std::string& address) {
 
 Communicator::Communicator(const DistributedContext& context, std::chrono::milliseconds timeout,
                            CommunicatorBackend backend)
-    : rank_(context.rank), world_size_(context.world_size), backend_(backend) {
+    : rank_(context.rank), world_size_(context.world_size) {
   if (!context.enabled()) return;
   if (backend == CommunicatorBackend::kNccl ? !nccl_available() : !gloo_available()) {
     throw_missing_backend(context, backend);
@@ -353,7 +353,7 @@ void Communicator::barrier() {
 struct Communicator::Group {};
 
 Communicator::Communicator(const DistributedContext& context, std::chrono::milliseconds, CommunicatorBackend backend)
-    : rank_(context.rank), world_size_(context.world_size), backend_(backend) {
+    : rank_(context.rank), world_size_(context.world_size) {
   if (context.enabled()) throw_missing_backend(context, backend);
 }
 

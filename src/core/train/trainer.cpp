@@ -239,9 +239,9 @@ void Trainer::Impl::prepare(bool resume) {
                                       : options.device);
   // Ranks each on their own GPU (cuda:LOCAL_RANK) exchange gradients with NCCL, device to device;
   // Gloo through host memory otherwise: on the CPU, where this libtorch has no NCCL, and for ranks
-  // that share a GPU (an explicit cuda:N), which NCCL does not allow.
-  const bool own_gpu = device.is_cuda() && device.index() == context.local_rank &&
-                       context.local_rank < static_cast<int>(torch::cuda::device_count());
+  // that share a GPU (an explicit cuda:N), which NCCL does not allow. (A rank whose GPU is missing
+  // gets the Communicator's error.)
+  const bool own_gpu = device.is_cuda() && device.index() == context.local_rank;
   const auto backend = own_gpu && nccl_available() ? CommunicatorBackend::kNccl : CommunicatorBackend::kGloo;
   if (context.enabled() && device.is_cuda() && backend == CommunicatorBackend::kGloo && rank0()) {
     std::cerr << "endoddc_train: " << (nccl_available() ? "ranks not each on their own GPU" : "this build has no NCCL")
