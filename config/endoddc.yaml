@@ -13,10 +13,11 @@ pipeline:
     outlier_mm: 3.0    # a sample whose residual disagrees with its neighbours' by more than
     outlier_relative: 0.1  # max(3 mm, 10 % of its depth, 8 x the frame's median disagreement)
     outlier_spread: 8.0    # is an outlier and ignored
-    spacing_factor: 0.5    # finest scale in mean sample spacings
-  fine_detail:         # where samples are denser than the network's pixels, their finer detail
-    enabled: true      # (pipeline/fine_detail.h): weight exp(-(d / p)^2 / 2) at distance d from the
-    scale: 0.5         # nearest sample, p = scale x a network pixel
+    interpolation: linear  # linear (over the samples' triangles) | gaussian: how residuals spread
+    spacing_factor: 0.5    # the gaussian's finest scale in mean sample spacings
+  fine_detail:         # last: where the samples' triangles are small, their linear interpolation
+    enabled: true      # (pipeline/fine_detail.h): weight 1 / (1 + (L / (scale x a network pixel))^4),
+    scale: 6.0         # L the longest edge of the pixel's triangle
   self_check:          # hold out a tenth of the sparse points and compare with nearest fill there
     enabled: true
     holdout_fraction: 0.1

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "endoddc/data/baselines.h"
+#include "endoddc/data/triangulated_fill.h"
 #include "endoddc/model/endoddc.h"
 #include "endoddc/model/prefill.h"
 
@@ -26,8 +27,11 @@ TEST(Prefill, EachImageGetsItsOwnClassicalFill) {
   const auto sparse = sparse_batch();
   const auto nearest = prefill_depth(sparse, PrefillSource::kNearest);
   const auto ip_basic = prefill_depth(sparse, PrefillSource::kIpBasic);
+  const auto linear = prefill_depth(sparse, PrefillSource::kLinear);
   ASSERT_EQ(nearest.sizes(), sparse.sizes());
+  ASSERT_EQ(linear.sizes(), sparse.sizes());
   for (int64_t b = 0; b < 2; ++b) {
+    EXPECT_TRUE(torch::equal(linear[b], data::linear_fill(sparse[b])));
     EXPECT_TRUE(torch::equal(nearest[b], data::nearest_fill(sparse[b])));
     EXPECT_TRUE(torch::equal(ip_basic[b], data::ip_basic_fill(sparse[b], data::ip_basic_options_for(sparse[b]))));
   }

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -88,6 +89,7 @@ TEST(CompletionPipeline, OutputIsOnTheCameraGridWhateverTheNetworkSize) {
 TEST(CompletionPipeline, ResidualIsTheNetworksErrorAtTheSparseSamples) {
   auto network_only = options_for(64, 96);
   network_only.sample_correction.enabled = false;
+  network_only.fine_detail.enabled = false;
   CompletionPipeline pipeline(make_model(), network_only);
   const auto frame = make_frame(64, 96);
   const auto out = pipeline.complete(frame.input);
@@ -106,18 +108,25 @@ TEST(CompletionPipeline, ResidualIsTheNetworksErrorAtTheSparseSamples) {
   EXPECT_LE(out.residual.median_abs_mm, out.residual.p90_abs_mm);
 }
 
-// One path: the corrected output is the network's output (correction off) corrected at the
-// camera's resolution with the samples the network was given.
+// One path: the output is the network's (both camera-resolution steps off) corrected at the
+// camera's resolution with the samples the network was given, then blended toward their
+// interpolation where they are dense.
 TEST(CompletionPipeline, SampleCorrectionRunsOnTheNetworksDepthAtTheCameraResolution) {
   const auto frame = make_frame(90, 150, 800);
   auto network_only = options_for(64, 96);
   network_only.sample_correction.enabled = false;
+  network_only.fine_detail.enabled = false;
   const auto raw = CompletionPipeline(make_model(), network_only).complete(frame.input);
   const auto out = CompletionPipeline(make_model(), options_for(64, 96)).complete(frame.input);
-  const double network_pixel_px = 1.0 / FrameGeometry(90, 150, 64, 96, FitMode::kCrop).scale_x();
-  const auto expected = correct_with_samples(raw.depth_mm.unsqueeze(0), raw.supported.unsqueeze(0),
-                                             frame.input.sparse_depth_mm.unsqueeze(0), SampleCorrectionOptions{},
-                                             network_pixel_px)[0];
+  const FrameGeometry geometry(90, 150, 64, 96, FitMode::kCrop);
+  const double network_pixel_px = 1.0 / std::min(geometry.scale_x(), geometry.scale_y());
+  const auto sparse = frame.input.sparse_depth_mm.unsqueeze(0);
+  const auto supported = raw.supported.unsqueeze(0);
+  // The correction, then the blend toward the samples' interpolation (fine_detail.h).
+  const auto corrected =
+      correct_with_samples(raw.depth_mm.unsqueeze(0), supported, sparse, SampleCorrectionOptions{}, network_pixel_px);
+  const auto expected = add_fine_detail(corrected.depth_mm, supported, sparse, data::SampleTriangulation((sparse > 0) & supported),
+                                        network_pixel_px, FineDetailOptions{})[0];
   EXPECT_TRUE(torch::allclose(out.depth_mm, torch::where(out.valid, expected, torch::zeros_like(expected))));
   const auto at = (frame.input.sparse_depth_mm > 0) & out.valid;
   const auto judged = out.valid & raw.valid & (frame.gt_mm > 0);

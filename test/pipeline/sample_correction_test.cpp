@@ -36,26 +36,48 @@ torch::Tensor biased(const torch::Tensor& gt) { return 0.9 * gt + 3.0; }
 TEST(SampleCorrection, ABiasedNetworkIsPulledToTheSamplesAtEveryDensity) {
   const auto gt = surface_mm();
   const auto network = biased(gt);
-  for (const int64_t count : {20, 200, 2000, 8000}) {
-    const auto sparse = samples_of(gt, count);
-    const auto corrected = correct_with_samples(network, all_valid(), sparse, {});
-    const double before = rmse(network, gt), after = rmse(corrected, gt);
-    const double nearest = rmse(data::nearest_fill(sparse), gt);
-    EXPECT_LT(after, 0.25 * before) << count << " samples";
-    // The network's shape survives where nearest fill has only the samples.
-    EXPECT_LT(after, nearest) << count << " samples";
+  for (const auto interpolation : {ResidualInterpolation::kGaussian, ResidualInterpolation::kLinear}) {
+    SampleCorrectionOptions options;
+    options.interpolation = interpolation;
+    for (const int64_t count : {20, 200, 2000, 8000}) {
+      const auto sparse = samples_of(gt, count);
+      const auto corrected = correct_with_samples(network, all_valid(), sparse, options);
+      const double before = rmse(network, gt), after = rmse(corrected.depth_mm, gt);
+      const double nearest = rmse(data::nearest_fill(sparse), gt);
+      EXPECT_LT(after, 0.25 * before) << to_string(interpolation) << ", " << count << " samples";
+      // The network's shape survives where nearest fill has only the samples.
+      EXPECT_LT(after, nearest) << to_string(interpolation) << ", " << count << " samples";
+      EXPECT_TRUE(torch::equal(corrected.used, sparse > 0)) << "no outliers here";
+    }
   }
+}
+
+TEST(SampleCorrection, LinearResidualsFollowTheSamplesCloserThanTheSmoothKernel) {
+  // The network's error varies across the frame (a tilt): between samples the triangles carry the
+  // residual's slope, the normalised convolution averages over neighbours at other residuals.
+  const auto gt = surface_mm();
+  const auto x = torch::arange(kWidth, torch::kFloat).view({1, 1, kWidth});
+  const auto network = gt + 0.08 * x - 4.0;
+  const auto sparse = samples_of(gt, 400);
+  SampleCorrectionOptions gaussian, linear;
+  gaussian.interpolation = ResidualInterpolation::kGaussian;
+  linear.interpolation = ResidualInterpolation::kLinear;
+  const double with_gaussian = rmse(correct_with_samples(network, all_valid(), sparse, gaussian).depth_mm, gt);
+  const double with_linear = rmse(correct_with_samples(network, all_valid(), sparse, linear).depth_mm, gt);
+  EXPECT_LT(with_linear, 0.8 * with_gaussian) << with_linear << " vs " << with_gaussian;
+  EXPECT_EQ(parse_residual_interpolation("linear"), ResidualInterpolation::kLinear);
+  EXPECT_THROW(parse_residual_interpolation("cubic"), io::ConfigError);
 }
 
 TEST(SampleCorrection, MeasuredPixelsReturnTheirMeasurement) {
   const auto gt = surface_mm();
   const auto sparse = samples_of(gt, 300);
   const auto has = sparse > 0;
-  const auto corrected = correct_with_samples(biased(gt), all_valid(), sparse, {});
+  const auto corrected = correct_with_samples(biased(gt), all_valid(), sparse, {}).depth_mm;
   EXPECT_TRUE(torch::equal(corrected.masked_select(has), sparse.masked_select(has)));
   SampleCorrectionOptions smooth;
   smooth.keep_samples = false;
-  const auto soft = correct_with_samples(biased(gt), all_valid(), sparse, smooth);
+  const auto soft = correct_with_samples(biased(gt), all_valid(), sparse, smooth).depth_mm;
   EXPECT_FALSE(torch::equal(soft.masked_select(has), sparse.masked_select(has)));
   EXPECT_LT((soft - sparse).masked_select(has).abs().max().item<double>(), 2.0);
 }
@@ -66,12 +88,12 @@ TEST(SampleCorrection, AnOutlierAmongAgreeingSamplesIsIgnored) {
   const auto has = (sparse[0] > 0).nonzero();
   const int64_t y = has[1500][0].item<int64_t>(), x = has[1500][1].item<int64_t>();
   sparse[0][y][x] = 2.0 * gt[0][y][x].item<float>();  // a multipath return, twice as far
-  const auto corrected = correct_with_samples(biased(gt), all_valid(), sparse, {});
+  const auto corrected = correct_with_samples(biased(gt), all_valid(), sparse, {}).depth_mm;
   EXPECT_LT(std::abs(corrected[0][y][x].item<double>() - gt[0][y][x].item<double>()), 1.0);
   // Without the outlier test the wrong sample would be copied.
   SampleCorrectionOptions trusting;
   trusting.outlier_mm = 1e6;
-  const auto copied = correct_with_samples(biased(gt), all_valid(), sparse, trusting);
+  const auto copied = correct_with_samples(biased(gt), all_valid(), sparse, trusting).depth_mm;
   EXPECT_FLOAT_EQ(copied[0][y][x].item<float>(), sparse[0][y][x].item<float>());
 }
 
@@ -80,10 +102,10 @@ TEST(SampleCorrection, InvalidPixelsAndFramesWithoutSamplesAreLeftAlone) {
   const auto network = biased(gt);
   auto valid = all_valid();
   valid.narrow(2, 0, 30).fill_(false);
-  const auto corrected = correct_with_samples(network, valid, samples_of(gt, 500), {});
+  const auto corrected = correct_with_samples(network, valid, samples_of(gt, 500), {}).depth_mm;
   EXPECT_TRUE(torch::equal(corrected.narrow(2, 0, 30), network.narrow(2, 0, 30)));
   EXPECT_FALSE(torch::equal(corrected.narrow(2, 30, kWidth - 30), network.narrow(2, 30, kWidth - 30)));
-  EXPECT_TRUE(torch::equal(correct_with_samples(network, all_valid(), torch::zeros_like(gt), {}), network));
+  EXPECT_TRUE(torch::equal(correct_with_samples(network, all_valid(), torch::zeros_like(gt), {}).depth_mm, network));
 }
 
 TEST(SampleCorrection, ResidualInterpolationReproducesAConstantAndStaysInsideTheSamples) {

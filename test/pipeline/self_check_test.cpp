@@ -146,9 +146,14 @@ RenderedInput rendered_frame(uint64_t seed, int64_t frame) {
 }
 
 // A network with random weights is a broken network: the self-check must say so, the monitor warn,
-// and the nearest fallback publish the sensor's own fill instead.
+// and the nearest fallback publish the sensor's own fill instead. Its depth is judged as the
+// network made it: the camera-resolution steps (the linear sample correction, the fine detail)
+// carry even random weights past nearest fill at 500 points, and the check is of the network, not
+// of the pipeline's repair of it (test/rostest/broken_network.yaml does the same).
 TEST(SelfCheck, ABrokenNetworkTripsTheWarningAndTheFallback) {
   PipelineOptions options;
+  options.sample_correction.enabled = false;
+  options.fine_detail.enabled = false;
   options.model = "tiny";
   options.network_height = 128;
   options.network_width = 160;

@@ -151,8 +151,8 @@ TEST(ShippedModel, BeatsTheClassicalFillsFromTensToTensOfThousandsOfPointsAndFor
 
 // Where most pixels are measured (50000 uniform points, 61 % of them) nearest fill is nearly exact
 // and the network, at half the camera's resolution, cannot hold the samples' detail: the pipeline's
-// camera-resolution steps (fine detail, then the sample correction) carry the model past it; the
-// network alone is far behind.
+// camera-resolution steps (the sample correction, then the blend toward the samples' linear
+// interpolation) carry the model past it; the network alone is far behind.
 TEST(ShippedModel, BeatsNearestFillWhereMostPixelsAreMeasured) {
   CompletionPipeline pipeline{PipelineOptions{}};
   const auto s = scores_for(pipeline, data::SparsePattern::kUniform, 50000);

@@ -120,7 +120,8 @@ class DatasetFrameSource : public FrameSource {
 std::unique_ptr<FrameSource> make_dataset_source(const std::string& dir, const std::string& format, int64_t max_frames);
 
 /// Names of the baselines the evaluator knows: "nearest" (data::nearest_fill), "ip_basic"
-/// (data::ip_basic_fill).
+/// (data::ip_basic_fill), "linear" (data::linear_fill; not a default: the reference the pipeline's
+/// fine detail converges to where samples are dense).
 const std::vector<std::string>& baseline_names();
 
 struct EvaluatorOptions {

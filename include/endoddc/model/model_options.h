@@ -72,7 +72,7 @@ struct SpnOptions {
 /// A classical fill of the sparse depth that the backbone's depth stem sees instead of the sparse
 /// map (model/prefill.h). Not part of the authors' network: every preset leaves it off. DySPN
 /// still anchors on the measured samples themselves.
-enum class PrefillSource { kNone, kNearest, kIpBasic };
+enum class PrefillSource { kNone, kNearest, kIpBasic, kLinear };
 
 /// The whole model. Defaults are the `paper` preset with the product's behaviour switches.
 struct ModelOptions {
@@ -105,7 +105,7 @@ ModelOptions preset(const std::string& name);
 const char* to_string(DepthFormat v);
 /// Parses the lower-case names printed by to_string; throws std::invalid_argument otherwise.
 DepthFormat parse_depth_format(const std::string& s);
-const char* to_string(PrefillSource v);  ///< "none", "nearest", "ip_basic"
+const char* to_string(PrefillSource v);  ///< "none", "nearest", "ip_basic", "linear"
 /// Parses the names printed by to_string; throws std::invalid_argument otherwise.
 PrefillSource parse_prefill_source(const std::string& s);
 

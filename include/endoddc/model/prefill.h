@@ -1,7 +1,8 @@
 // The network's optional classical pre-fill (ModelOptions::prefill).
 //
 // With a pre-fill the backbone's depth stem sees a dense classical completion of the sparse map
-// (nearest fill or IP-Basic, data/baselines.h) instead of the sparse map itself, so every pixel of
+// (nearest fill or IP-Basic, data/baselines.h; linear over the samples' triangles,
+// data/triangulated_fill.h) instead of the sparse map itself, so every pixel of
 // the encoder's depth input carries a measured-depth estimate however few the samples are. The
 // sparse map still reaches DySPN, which anchors the output on the measurements.
 #pragma once

@@ -1,31 +1,31 @@
 // Depth detail finer than the network's pixel, from the samples at the camera's resolution.
 //
-// The network's depth reaches the camera grid by bilinear upsampling, so where the samples are
-// denser than the network's pixels their structure between network pixel centres is lost (each
-// network pixel keeps one of the samples it covers). Nearest fill of the same samples at the two
-// resolutions differs by exactly that structure:
-//   detail = nearest_fill(samples on the camera grid) - up(nearest_fill(samples on the network grid)).
-// This step adds it to the network's upsampled depth, weighted by how much the camera grid's
-// nearest fill knows about a pixel: w = exp(-(d / p)^2 / 2), d the distance to the nearest sample
-// and p the size of a network pixel, both in camera pixels. Where samples are sparse (d >> p)
-// nothing changes; where every network pixel covers a few of them the output carries their
-// detail. For a model with a nearest pre-fill (ModelOptions::prefill) the sum is its residual
-// over the pre-fill taken at the camera's resolution, up(network - prefill) + prefill at w = 1.
-// On the host (CPU tensors), before the sample correction.
+// The network sees the frame at its own (smaller) size and, where samples are dense, its depth
+// between them is no better than what the samples themselves say: on the tuning split its error
+// at a few thousand points stayed above the samples' linear interpolation however it was
+// corrected. Where the samples resolve the surface finer than the network can, their own
+// interpolation is the better estimate. This step, the last of the post-processing, blends the
+// depth toward the linear interpolation over the samples' Delaunay triangles
+// (data/triangulated_fill.h), per pixel by how fine its triangle is:
+//   w = 1 / (1 + (L / (scale * p))^4),
+// L the longest edge of the triangle the pixel lies in and p the size of a network pixel, both in
+// camera pixels. Small triangles (dense samples) take the interpolation, large ones (sparse
+// samples, holes in a stereo match) keep the network's depth; outside the samples' convex hull
+// nothing changes. On the host (CPU tensors).
 #pragma once
 
 #include <torch/torch.h>
 
-#include "endoddc/pipeline/frame_geometry.h"
+#include "endoddc/data/triangulated_fill.h"
 
 namespace endoddc::pipeline {
 
 struct FineDetailOptions {
   bool enabled = true;
-  /// p = scale x the network pixel size; > 0. 0.5 (the weight 0.61 one camera pixel from a sample
-  /// when the network runs at half the camera's size) was chosen on a tuning split of its own,
-  /// against 1.0, which also added the samples' Voronoi edges at a few thousand points.
-  double scale = 0.5;
+  /// The triangle size, in network pixels, at which the interpolation and the network weigh the
+  /// same; > 0. 6 was chosen on a tuning split of its own (README "Sensors and densities"): 4
+  /// gave up MAE at a few thousand points, 6 lost no cell that 4 won.
+  double scale = 6.0;
 
   /// Throws io::ConfigError naming the field.
   void validate() const;
@@ -37,12 +37,13 @@ void visit(V& v, FineDetailOptions& o) {
   v.field("scale", o.scale);
 }
 
-/// depth_mm [1,H,W] float (the network's depth on the input grid) and valid [1,H,W] bool;
-/// sparse_mm [1,H,W] float mm, the samples the network got (0 = none); network_sparse_mm [1,h,w],
-/// the same samples on the network grid (FrameGeometry::sparse_to_network). Returns the depth
-/// with the detail added where valid (unchanged elsewhere, and without samples).
+/// depth_mm [1,H,W] float (mm, on the camera grid) and valid [1,H,W] bool; sparse_mm [1,H,W]
+/// float mm, the samples' values, and `triangulation` the triangulation of the samples to trust
+/// (the pipeline's: every measured valid pixel); network_pixel_px: the size of a network pixel in
+/// pixels of this grid. Returns the blended depth where valid (unchanged elsewhere, and with
+/// fewer than three samples).
 torch::Tensor add_fine_detail(const torch::Tensor& depth_mm, const torch::Tensor& valid, const torch::Tensor& sparse_mm,
-                              const torch::Tensor& network_sparse_mm, const FrameGeometry& geometry,
+                              const data::SampleTriangulation& triangulation, double network_pixel_px,
                               const FineDetailOptions& options);
 
 }  // namespace endoddc::pipeline

@@ -13,13 +13,27 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 
 #include <torch/torch.h>
 
+#include "endoddc/data/triangulated_fill.h"
+
 namespace endoddc::pipeline {
+
+/// How the residuals at the samples spread between them.
+enum class ResidualInterpolation {
+  kGaussian,  ///< normalised convolution at every pixel (the scales below)
+  kLinear,    ///< barycentric over the samples' Delaunay triangles (data/triangulated_fill.h);
+              ///< the normalised convolution outside their convex hull
+};
+const char* to_string(ResidualInterpolation v);
+/// "gaussian" or "linear"; throws io::ConfigError otherwise.
+ResidualInterpolation parse_residual_interpolation(const std::string& name);
 
 struct SampleCorrectionOptions {
   bool enabled = true;
+  ResidualInterpolation interpolation = ResidualInterpolation::kLinear;
   /// Finest scale sigma = spacing_factor * sqrt(valid pixels / samples) px, at least min_sigma_px.
   /// 0.5 was chosen on a tuning split of its own (README "Sensors and densities"): more pattern x
   /// density cells won than with 1.0, none lost.
@@ -42,6 +56,7 @@ struct SampleCorrectionOptions {
 template <typename V>
 void visit(V& v, SampleCorrectionOptions& o) {
   v.field("enabled", o.enabled);
+  v.enum_field("interpolation", o.interpolation, parse_residual_interpolation);
   v.field("spacing_factor", o.spacing_factor);
   v.field("min_sigma_px", o.min_sigma_px);
   v.field("scales", o.scales);
@@ -52,17 +67,28 @@ void visit(V& v, SampleCorrectionOptions& o) {
   v.field("keep_samples", o.keep_samples);
 }
 
+/// The corrected depth and the samples it kept (the measured valid pixels that are not outliers).
+struct CorrectedDepth {
+  torch::Tensor depth_mm;  ///< [1,H,W] float32
+  torch::Tensor used;      ///< [1,H,W] bool
+};
+
 /// depth_mm [1,H,W] float (mm) and valid [1,H,W] bool on one device; sparse_mm [1,H,W] float mm
 /// on the same grid (0 = no sample); network_pixel_px: the size of a network pixel in pixels of
 /// this grid (1 = the network ran at this resolution). A sample's residual is taken against the
 /// network's depth on the sample-free pixels within 1.5 network pixels round it (the network
 /// writes each sample into its own pixel, so the residual there is about 0 whatever its error
-/// around it); where most of those pixels are samples too, against the depth at the sample. Returns the corrected depth [1,H,W] float32; pixels outside `valid` and frames
+/// around it); where most of those pixels are samples too, against the depth at the sample. Returns
+/// the corrected depth [1,H,W] float32 and the samples used; pixels outside `valid` and frames
 /// without a sample at a valid pixel are returned unchanged. `options.enabled` is not consulted
 /// (the caller decides).
-torch::Tensor correct_with_samples(const torch::Tensor& depth_mm, const torch::Tensor& valid,
+/// With `interpolation: linear` the residuals spread over `triangulation`, the triangulation of
+/// the measured valid pixels (built here when null; the pipeline shares its own with the fine
+/// detail); an outlier's corner there takes what its neighbours predict instead of its residual.
+CorrectedDepth correct_with_samples(const torch::Tensor& depth_mm, const torch::Tensor& valid,
                                    const torch::Tensor& sparse_mm, const SampleCorrectionOptions& options,
-                                   double network_pixel_px = 1.0);
+                                   double network_pixel_px = 1.0,
+                                   const data::SampleTriangulation* triangulation = nullptr);
 
 /// The residual map the correction adds, [1,H,W] float32, for tests and plots (0 where no sample
 /// has weight). `sample_mask` [1,H,W] bool: the samples used.

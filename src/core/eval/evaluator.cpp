@@ -15,6 +15,7 @@
 
 #include "endoddc/common/depth_constants.h"
 #include "endoddc/data/baselines.h"
+#include "endoddc/data/triangulated_fill.h"
 #include "endoddc/data/data_error.h"
 #include "endoddc/data/h5_list_dataset.h"
 #include "endoddc/data/image_folder_dataset.h"
@@ -50,6 +51,7 @@ double elapsed_ms(Clock::time_point since) {
 // A baseline maps sparse depth [1,H,W] mm to dense depth [1,H,W] mm.
 torch::Tensor run_baseline(const std::string& name, const torch::Tensor& sparse_1hw) {
   if (name == "nearest") return data::nearest_fill(sparse_1hw);
+  if (name == "linear") return data::linear_fill(sparse_1hw);
   return data::ip_basic_fill(sparse_1hw, data::ip_basic_options_for(sparse_1hw));
 }
 
@@ -303,7 +305,7 @@ std::unique_ptr<FrameSource> make_dataset_source(const std::string& dir, const s
 // --- options, names ----------------------------------------------------------------------------
 
 const std::vector<std::string>& baseline_names() {
-  static const std::vector<std::string> kNames{"nearest", "ip_basic"};
+  static const std::vector<std::string> kNames{"nearest", "ip_basic", "linear"};
   return kNames;
 }
 
@@ -314,7 +316,7 @@ void EvaluatorOptions::validate() const {
   for (const auto& b : baselines) {
     const auto& known = baseline_names();
     if (std::find(known.begin(), known.end(), b) == known.end())
-      throw EvalError("evaluator: unknown baseline '" + b + "' (nearest, ip_basic)");
+      throw EvalError("evaluator: unknown baseline '" + b + "' (nearest, ip_basic, linear)");
     if (!seen.insert(b).second) throw EvalError("evaluator: baseline '" + b + "' given twice");
   }
 }

@@ -135,15 +135,16 @@ const char* to_string(PrefillSource v) {
   switch (v) {
     case PrefillSource::kNearest: return "nearest";
     case PrefillSource::kIpBasic: return "ip_basic";
+    case PrefillSource::kLinear: return "linear";
     case PrefillSource::kNone: break;
   }
   return "none";
 }
 
 PrefillSource parse_prefill_source(const std::string& s) {
-  for (auto v : {PrefillSource::kNone, PrefillSource::kNearest, PrefillSource::kIpBasic})
+  for (auto v : {PrefillSource::kNone, PrefillSource::kNearest, PrefillSource::kIpBasic, PrefillSource::kLinear})
     if (s == to_string(v)) return v;
-  throw std::invalid_argument("ModelOptions: prefill '" + s + "' is not one of none, nearest, ip_basic");
+  throw std::invalid_argument("ModelOptions: prefill '" + s + "' is not one of none, nearest, ip_basic, linear");
 }
 
 DepthFormat parse_depth_format(const std::string& s) {

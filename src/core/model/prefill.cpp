@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "endoddc/data/baselines.h"
+#include "endoddc/data/triangulated_fill.h"
 
 namespace endoddc::model {
 
@@ -15,8 +16,12 @@ torch::Tensor prefill_depth(const torch::Tensor& sparse_depth_mm, PrefillSource 
   filled.reserve(static_cast<size_t>(sparse.size(0)));
   for (int64_t b = 0; b < sparse.size(0); ++b) {
     const auto one = sparse[b];  // [1,H,W]
-    filled.push_back(source == PrefillSource::kNearest ? data::nearest_fill(one)
-                                                       : data::ip_basic_fill(one, data::ip_basic_options_for(one)));
+    switch (source) {
+      case PrefillSource::kNearest: filled.push_back(data::nearest_fill(one)); break;
+      case PrefillSource::kLinear: filled.push_back(data::linear_fill(one)); break;
+      case PrefillSource::kIpBasic: filled.push_back(data::ip_basic_fill(one, data::ip_basic_options_for(one))); break;
+      case PrefillSource::kNone: filled.push_back(one); break;
+    }
   }
   return torch::stack(filled).to(sparse_depth_mm.options());
 }

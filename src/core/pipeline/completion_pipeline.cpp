@@ -397,12 +397,24 @@ CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
   const auto restored = geometry.depth_to_input(network_depth_mm);  // [1,H,W]
   // A network pixel spans 1 / scale input pixels.
   const double network_pixel_px = 1.0 / std::min(geometry.scale_x(), geometry.scale_y());
-  auto depth_mm = options_.fine_detail.enabled
-                      ? add_fine_detail(restored.depth_mm, restored.valid, given_mm, network_sparse_mm, geometry,
-                                        options_.fine_detail)
-                      : restored.depth_mm;  // [1,H,W]
+  auto depth_mm = restored.depth_mm;  // [1,H,W]
+  // One triangulation of the measured valid pixels for both steps (Subdiv2D is most of their cost
+  // at tens of thousands of points).
+  const bool triangles = options_.fine_detail.enabled ||
+                         (options_.sample_correction.enabled &&
+                          options_.sample_correction.interpolation == ResidualInterpolation::kLinear);
+  const auto triangulation =
+      triangles ? std::make_optional<data::SampleTriangulation>(given_valid & restored.valid) : std::nullopt;
   if (options_.sample_correction.enabled) {
-    depth_mm = correct_with_samples(depth_mm, restored.valid, given_mm, options_.sample_correction, network_pixel_px);
+    depth_mm = correct_with_samples(depth_mm, restored.valid, given_mm, options_.sample_correction, network_pixel_px,
+                                    triangulation ? &*triangulation : nullptr)
+                   .depth_mm;
+  }
+  // Every sample, the correction's outliers too: at tens of thousands of points it flags samples on
+  // both sides of depth edges, which the interpolation needs (an outlier's effect stays inside its
+  // own triangles, a few pixels where samples are dense).
+  if (options_.fine_detail.enabled) {
+    depth_mm = add_fine_detail(depth_mm, restored.valid, given_mm, *triangulation, network_pixel_px, options_.fine_detail);
   }
   const auto in_range =
       torch::isfinite(depth_mm) & (depth_mm >= options_.min_depth_mm) & (depth_mm <= options_.max_depth_mm);

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "endoddc/common/depth_constants.h"
+#include "endoddc/data/triangulated_fill.h"
 #include "endoddc/io/config_error.h"
 
 namespace endoddc::pipeline {
@@ -95,7 +96,17 @@ torch::Tensor ratio(const Weighted& w) {
   return torch::where(w.den > kNoWeight, w.num / w.den.clamp_min(kNoWeight), torch::zeros_like(w.num));
 }
 
+
 }  // namespace
+
+const char* to_string(ResidualInterpolation v) { return v == ResidualInterpolation::kLinear ? "linear" : "gaussian"; }
+
+ResidualInterpolation parse_residual_interpolation(const std::string& name) {
+  if (name == "gaussian") return ResidualInterpolation::kGaussian;
+  if (name == "linear") return ResidualInterpolation::kLinear;
+  throw io::ConfigError("pipeline option 'sample_correction.interpolation' must be gaussian or linear, got '" + name +
+                        "'");
+}
 
 void SampleCorrectionOptions::validate() const {
   auto fail = [](const std::string& what) { throw io::ConfigError("pipeline option 'sample_correction." + what); };
@@ -115,9 +126,9 @@ torch::Tensor interpolate_residuals(const torch::Tensor& residual_mm, const torc
   return ratio(accumulate(residual_mm, sample_mask, sigma_px, options));
 }
 
-torch::Tensor correct_with_samples(const torch::Tensor& depth_mm, const torch::Tensor& valid,
+CorrectedDepth correct_with_samples(const torch::Tensor& depth_mm, const torch::Tensor& valid,
                                    const torch::Tensor& sparse_mm, const SampleCorrectionOptions& o,
-                                   double network_pixel_px) {
+                                   double network_pixel_px, const data::SampleTriangulation* triangulation) {
   TORCH_CHECK(depth_mm.dim() == 3 && depth_mm.size(0) == 1, "correct_with_samples: depth must be [1,H,W], got ",
               depth_mm.sizes());
   TORCH_CHECK(valid.sizes() == depth_mm.sizes() && sparse_mm.sizes() == depth_mm.sizes(),
@@ -127,7 +138,7 @@ torch::Tensor correct_with_samples(const torch::Tensor& depth_mm, const torch::T
   const auto inside = valid.to(depth.device(), torch::kBool);
   const auto measured = (sparse > kValidDepthThresholdMm) & inside;  // [1,H,W]
   const auto samples = measured.sum().item<int64_t>();
-  if (samples == 0) return depth;
+  if (samples == 0) return {depth, measured};
   const auto pixels = inside.sum().item<int64_t>();
   const double sigma = std::max(o.min_sigma_px, o.spacing_factor * std::sqrt(static_cast<double>(pixels) / samples));
 
@@ -164,11 +175,19 @@ torch::Tensor correct_with_samples(const torch::Tensor& depth_mm, const torch::T
   const auto used = measured & outlier.logical_not();
 
   // Without outliers the first pass is the answer; with them, interpolate again without them.
-  const auto correction =
+  auto correction =
       outlier.any().item<bool>() ? interpolate_residuals(residual, used, sigma, o) : ratio(first);  // [1,H,W]
+  if (o.interpolation == ResidualInterpolation::kLinear) {
+    // Inside the samples' triangles their barycentric blend, with each outlier's corner at what
+    // its neighbours predict there (the triangulation stays that of every measured pixel).
+    const auto corners = torch::where(outlier, others, residual);
+    const auto linear = triangulation ? triangulation->interpolate(corners)
+                                      : data::SampleTriangulation(measured).interpolate(corners);
+    correction = torch::where(linear.covered.to(correction.device()), linear.value.to(correction.device()), correction);
+  }
   auto corrected = torch::where(inside, depth + correction, depth);
   if (o.keep_samples) corrected = torch::where(used, sparse, corrected);
-  return corrected;
+  return {corrected, used};
 }
 
 }  // namespace endoddc::pipeline

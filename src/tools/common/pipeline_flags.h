@@ -55,11 +55,18 @@ inline void add_pipeline_flags(CLI::App& app, pipeline::PipelineOptions& options
                    "sample correction: finest scale in mean sample spacings (pipeline option "
                    "sample_correction.spacing_factor)");
     app.add_flag("--no-fine-detail{false}", options.fine_detail.enabled,
-                 "turn off the samples' detail finer than a network pixel where they are dense (pipeline option "
+                 "turn off the blend toward the samples' linear interpolation where they are dense (pipeline option "
                  "fine_detail.enabled)");
     app.add_option("--fine-detail-scale", options.fine_detail.scale,
-                   "fine detail: the distance to the nearest sample at which its weight falls to 0.61, in network "
+                   "fine detail: the triangle size at which the samples' interpolation and the network weigh the same, in network "
                    "pixels (pipeline option fine_detail.scale)");
+    auto& interpolation = options.sample_correction.interpolation;
+    app.add_option_function<std::string>(
+           "--correction-interpolation",
+           [&interpolation](const std::string& name) { interpolation = pipeline::parse_residual_interpolation(name); },
+           "sample correction: gaussian | linear, how the residuals at the samples spread between them (pipeline "
+           "option sample_correction.interpolation)")
+        ->check(CLI::IsMember({"gaussian", "linear"}));
     app.add_option("--correction-min-sigma", options.sample_correction.min_sigma_px,
                    "sample correction: the finest scale's least sigma in pixels (pipeline option "
                    "sample_correction.min_sigma_px)");

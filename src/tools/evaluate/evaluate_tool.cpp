@@ -67,7 +67,7 @@ void add_evaluation_flags(CLI::App& app, EvaluateConfig& c) {
   app.add_option("--frames", c.frames, "evaluate at most N frames (0 = all)");
   app.add_option("--seed", c.seed, "seed of the sparse sampling");
   app.add_option("--panels", c.panels, "PNG panels of the first N evaluated frames");
-  app.add_option("--baselines", c.baselines, "comma-separated: nearest, ip_basic, or none")->delimiter(',');
+  app.add_option("--baselines", c.baselines, "comma-separated: nearest, ip_basic, linear, or none")->delimiter(',');
   app.add_flag("--quiet", c.quiet, "no progress output");
 }
 

@@ -221,7 +221,7 @@ TEST(EvaluateTool, SweepOnAnH5Split) {
   test::TempDir dir("evaluate_tool_h5");
   const auto data = write_dataset(dir, synthetic::SynthFormat::kH5);
   auto args = tiny_args(data, "h5", dir.file("out"));
-  args.insert(args.end(), {"--frames", "2", "--sweep", "50,500,5000", "--baselines", "nearest", "--panels", "0"});
+  args.insert(args.end(), {"--frames", "2", "--sweep", "50,500,5000", "--baselines", "nearest,linear", "--panels", "0"});
   const auto r = run_tool_with(args);
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = read_json(dir.file("out/summary.json"));
@@ -234,6 +234,9 @@ TEST(EvaluateTool, SweepOnAnH5Split) {
             j.at("sweep").at("50").at("baselines").at("nearest").at("rmse_mm").get<double>());
   EXPECT_EQ(j.at("sweep").at("50").at("points"), 50);
   EXPECT_FALSE(j.at("baselines").contains("ip_basic"));
+  // Between samples on a tenth of the pixels the linear interpolation is closer than nearest fill.
+  EXPECT_LT(j.at("sweep").at("500").at("baselines").at("linear").at("mae_mm").get<double>(),
+            j.at("sweep").at("500").at("baselines").at("nearest").at("mae_mm").get<double>());
   EXPECT_NE(r.out.find("sweep"), std::string::npos) << r.out;
 }
 

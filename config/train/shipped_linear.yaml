@@ -1,0 +1,44 @@
+# An ablation row of README "Sensors and densities", not the shipped model: the shipped model
+# (stage 5, the nearest pre-fill) fine-tuned with the linear pre-fill (config/model/cpu_linear.yaml)
+# for two epochs on other scenes and sensor draws (seed 48), 1500 steps of 2 images, 23 minutes.
+# On the tuning split it gained on familiar scenes and lost on the held-out family.
+#   endoddc_train --config config/train/shipped_linear.yaml --out runs/shipped_linear
+data:
+  format: synthetic
+  points: 500
+  sensor_range: true
+  sensors:
+    min_points: 30
+    max_points: 60000
+    uniform_weight: 0.4
+    grid_weight: 0.2
+    spots_weight: 0.2
+    stereo_weight: 0.2
+    noise_probability: 0.5
+    max_noise_sigma_mm: 0.2
+    max_noise_relative: 0.01
+    max_outlier_fraction: 0.01
+  frames: 1500
+  val_frames: 20
+  seed: 48
+  workers: 0
+  height: 128
+  width: 160
+  randomize: true
+  augment: true
+model: config/model/cpu_linear.yaml
+init_weights: models/endoddc_cpu.safetensors
+optimizer:
+  lr: 2.5e-4
+  weight_decay: 0.01
+schedule:
+  warmup_epochs: 0
+  milestones: []
+  gamma: 0.5
+epochs: 2
+batch_size: 2
+checkpoint_every_steps: 250
+keep_checkpoints: 2
+seed: 48
+threads: 1
+out_dir: runs/shipped_linear
