@@ -38,7 +38,7 @@ endoddc_install_deps() {
   local missing=()
   local pkg
   for pkg in "${ENDODDC_SCRIPT_TOOLS[@]}" $resolved; do
-    dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
+    [[ "$(dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null)" == *"install ok installed"* ]] || missing+=("$pkg")
   done
   [ ${#missing[@]} -eq 0 ] && return 0
   echo "endoddc: installing ${#missing[@]} missing Debian packages: ${missing[*]}"

@@ -33,6 +33,7 @@ endoddc_pypi_torch() {
 #   reference to it, which the loader on a GPU machine resolves (libtorch opens it only for a device).
 endoddc_pypi_torch_link_flags() {
   local flags="-Wl,--push-state,--no-as-needed -lstdc++ -Wl,--pop-state"
-  if ! ldconfig -p 2>/dev/null | grep -q 'libcuda\.so\.1'; then flags="$flags -Wl,--allow-shlib-undefined"; fi
+  # (a here-string: `ldconfig -p | grep -q` under a caller's pipefail fails when grep stops early)
+  if ! grep -q 'libcuda\.so\.1' <<< "$(ldconfig -p 2>/dev/null)"; then flags="$flags -Wl,--allow-shlib-undefined"; fi
   echo "$flags"
 }

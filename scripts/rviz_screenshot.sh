@@ -15,7 +15,7 @@ bin="$ENDODDC_TOOLS_DIR"
 
 missing=()
 for pkg in rviz xvfb xauth imagemagick libgl1-mesa-dri; do
-  dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
+  [[ "$(dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null)" == *"install ok installed"* ]] || missing+=("$pkg")
 done
 if [ ${#missing[@]} -gt 0 ]; then
   sudo=""

@@ -11,11 +11,11 @@ params() { roslaunch --dump-params "$launch" "$@"; }
 
 defaults="$(params)"
 for key in weights device allow_cpu_fallback sparse_input; do
-  if echo "$defaults" | grep -q "^/endoddc/$key:"; then fail "without arguments, ~$key is set and overrides the YAML"; fi
+  if grep -q "^/endoddc/$key:" <<< "$defaults"; then fail "without arguments, ~$key is set and overrides the YAML"; fi
 done
-echo "$defaults" | grep -q "^/endoddc/config_file: .*config/endoddc.yaml$" || fail "the default configuration file is not passed"
-echo "$defaults" | grep -qx "/endoddc/image_transport: raw" || fail "~image_transport is not raw by default"
-echo "$defaults" | grep -qx "/endoddc/depth_image_transport: raw" || fail "~depth_image_transport is not raw by default"
+grep -q "^/endoddc/config_file: .*config/endoddc.yaml$" <<< "$defaults" || fail "the default configuration file is not passed"
+grep -qx "/endoddc/image_transport: raw" <<< "$defaults" || fail "~image_transport is not raw by default"
+grep -qx "/endoddc/depth_image_transport: raw" <<< "$defaults" || fail "~depth_image_transport is not raw by default"
 
 given="$(params camera:=endoscope weights:=package://endoddc/models/endoddc_cpu.safetensors device:=cuda:1 \
   allow_cpu_fallback:=false sparse_input:=points image_transport:=compressed depth_image_transport:=compressedDepth \
@@ -24,7 +24,7 @@ for expected in "/endoscope/endoddc/weights: package://endoddc/models/endoddc_cp
     "/endoscope/endoddc/device: cuda:1" "/endoscope/endoddc/allow_cpu_fallback: false" \
     "/endoscope/endoddc/sparse_input: points" "/endoscope/endoddc/image_transport: compressed" \
     "/endoscope/endoddc/depth_image_transport: compressedDepth" "/endoscope/endoddc_manager/num_worker_threads: 2"; do
-  echo "$given" | grep -qxF "$expected" || fail "expected '$expected' in:"$'\n'"$given"
+  grep -qxF "$expected" <<< "$given" || fail "expected '$expected' in:"$'\n'"$given"
 done
 nodes="$(roslaunch --nodes "$launch" camera:=endoscope)"
 [ "$(echo "$nodes" | sort | tr '\n' ' ')" = "/endoscope/endoddc /endoscope/endoddc_manager " ] || fail "nodes in the camera namespace: $nodes"

@@ -16,8 +16,8 @@ if out="$("$cmake" -DROOT="$tree" "-DLAYERS=$layers" -P "$check" 2>&1)"; then
   echo "the check accepted an upward include"
   exit 1
 fi
-echo "$out" | grep -q 'include/endoddc/diffusion/bad.h: includes endoddc/model/' || { echo "not reported: $out"; exit 1; }
-if echo "$out" | grep -q 'fine.cpp'; then
+grep -q 'include/endoddc/diffusion/bad.h: includes endoddc/model/' <<< "$out" || { echo "not reported: $out"; exit 1; }
+if grep -q 'fine.cpp' <<< "$out"; then
   echo "a legal include was reported: $out"
   exit 1
 fi

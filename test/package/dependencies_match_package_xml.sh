@@ -11,26 +11,28 @@ components="$2"
 source "$root/scripts/install_deps.sh"
 failed=0
 fail() { echo "FAIL: $*"; failed=1; }
+# Membership tests read here-strings, not pipes: `echo ... | grep -q` under pipefail fails at random
+# when grep stops reading at its match before echo has written everything (SIGPIPE).
 
 keys="$(endoddc_package_keys)"
 rules="$(grep -oE '^[A-Za-z0-9_.-]+:' "$root/rosdep/endoddc.yaml" | tr -d ':' | sort -u)"
 for key in $keys; do
-  echo "$rules" | grep -qx "$key" || fail "package.xml names '$key', which has no rule in rosdep/endoddc.yaml"
+  grep -qx "$key" <<< "$rules" || fail "package.xml names '$key', which has no rule in rosdep/endoddc.yaml"
 done
 for rule in $rules; do
-  echo "$keys" | grep -qx "$rule" || fail "rosdep/endoddc.yaml has a rule for '$rule', which package.xml does not name"
+  grep -qx "$rule" <<< "$keys" || fail "rosdep/endoddc.yaml has a rule for '$rule', which package.xml does not name"
 done
 for component in catkin message_generation $components; do
-  echo "$keys" | grep -qx "$component" || fail "CMakeLists.txt finds '$component', which package.xml does not declare"
+  grep -qx "$component" <<< "$keys" || fail "CMakeLists.txt finds '$component', which package.xml does not declare"
 done
 # A key used only by tests must not be a build or run dependency, and the other way round.
 test_only="$(grep -oE '<test_depend>[^<]+' "$root/package.xml" | sed 's/<test_depend>//')"
-echo "$test_only" | grep -qx depth_image_proc || fail "depth_image_proc is used by the rostest only: a test_depend"
+grep -qx depth_image_proc <<< "$test_only" || fail "depth_image_proc is used by the rostest only: a test_depend"
 
 resolved="$(endoddc_package_debian_packages)"
 [ -n "$resolved" ] || fail "package.xml resolves to no Debian package"
 for pkg in $resolved "${ENDODDC_SCRIPT_TOOLS[@]}"; do
-  dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" ||
+  [[ "$(dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null)" == *"install ok installed"* ]] ||
     fail "Debian package '$pkg' (from package.xml) is not installed: scripts/install_deps.sh did not install it"
 done
 listed="$(bash "$root/scripts/install_deps.sh" --list)"
