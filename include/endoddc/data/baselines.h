@@ -14,13 +14,6 @@ namespace endoddc::data {
 /// Every pixel takes the value of the nearest measured pixel (Voronoi fill; Euclidean distance
 /// from OpenCV's 5x5-mask distance transform, exact at the measurements).
 torch::Tensor nearest_fill(const torch::Tensor& sparse_depth_mm);
-/// nearest_fill and, from the same distance transform, each pixel's distance in pixels to the
-/// nearest measured pixel ([1,H,W] float32, 0 at the measurements, +inf without any).
-struct NearestFill {
-  torch::Tensor depth_mm;
-  torch::Tensor distance_px;
-};
-NearestFill nearest_fill_and_distance(const torch::Tensor& sparse_depth_mm);
 
 /// IP-Basic (Ku, Harakeh, Waslander, "In Defense of Classical Image Processing: Fast Depth
 /// Completion on the CPU", CRV 2018), its fast variant: invert (d' = max_depth - d, so dilation

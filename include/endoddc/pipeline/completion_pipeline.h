@@ -99,8 +99,8 @@ struct PipelineOptions {
   /// After the network, at the input resolution: the depth follows the samples it was given
   /// (sample_correction.h). Held-out self-check samples are never used for it.
   SampleCorrectionOptions sample_correction;
-  /// After the sample correction: where the samples it kept resolve the surface finer than the
-  /// network, their linear interpolation (fine_detail.h).
+  /// After the sample correction: where the samples resolve the surface finer than the network,
+  /// their linear interpolation (fine_detail.h).
   FineDetailOptions fine_detail;
   SelfCheckOptions self_check;  ///< hold out samples to check the network on every frame
   DiffusionSampling sampling;   ///< the diffusion's DDIM schedule (default: the model's own)

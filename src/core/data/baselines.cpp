@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -50,13 +49,13 @@ bool fill_empty(cv::Mat& d, const cv::Mat& kernel) {
 
 }  // namespace
 
-NearestFill nearest_fill_and_distance(const torch::Tensor& sparse_depth_mm) {
+torch::Tensor nearest_fill(const torch::Tensor& sparse_depth_mm) {
   const auto sparse = cpu_sparse(sparse_depth_mm, "nearest_fill");
   const cv::Mat s = float_plane(sparse, 0);
   const cv::Mat missing = s <= 0.0f;
-  NearestFill out{torch::zeros_like(sparse), torch::full_like(sparse, std::numeric_limits<float>::infinity())};
+  auto out = torch::zeros_like(sparse);
   const auto device = sparse_depth_mm.device();
-  if (cv::countNonZero(missing) == static_cast<int>(s.total())) return {out.depth_mm.to(device), out.distance_px.to(device)};
+  if (cv::countNonZero(missing) == static_cast<int>(s.total())) return out.to(device);
   cv::Mat dist, labels;
   // Each measured (zero in `missing`) pixel gets its own label; every other pixel the label of
   // the nearest measured one.
@@ -67,15 +66,11 @@ NearestFill nearest_fill_and_distance(const torch::Tensor& sparse_depth_mm) {
   for (int y = 0; y < s.rows; ++y)
     for (int x = 0; x < s.cols; ++x)
       if (!missing.at<uint8_t>(y, x)) value[static_cast<size_t>(labels.at<int>(y, x))] = s.at<float>(y, x);
-  cv::Mat o = float_plane(out.depth_mm, 0);
+  cv::Mat o = float_plane(out, 0);
   for (int y = 0; y < s.rows; ++y)
     for (int x = 0; x < s.cols; ++x) o.at<float>(y, x) = value[static_cast<size_t>(labels.at<int>(y, x))];
-  cv::Mat d = float_plane(out.distance_px, 0);
-  dist.copyTo(d);
-  return {out.depth_mm.to(device), out.distance_px.to(device)};
+  return out.to(device);
 }
-
-torch::Tensor nearest_fill(const torch::Tensor& sparse_depth_mm) { return nearest_fill_and_distance(sparse_depth_mm).depth_mm; }
 
 IpBasicOptions ip_basic_options_for(const torch::Tensor& sparse_depth_mm) {
   IpBasicOptions options;

@@ -15,12 +15,12 @@
 
 #include "endoddc/common/depth_constants.h"
 #include "endoddc/data/baselines.h"
-#include "endoddc/data/triangulated_fill.h"
 #include "endoddc/data/data_error.h"
 #include "endoddc/data/h5_list_dataset.h"
 #include "endoddc/data/image_folder_dataset.h"
 #include "endoddc/data/random.h"
 #include "endoddc/data/sparse_sampling.h"
+#include "endoddc/data/triangulated_fill.h"
 #include "endoddc/eval/depth_panel.h"
 #include "endoddc/eval/rank_correlation.h"
 #include "endoddc/eval/sequence_plots.h"

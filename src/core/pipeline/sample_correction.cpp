@@ -96,7 +96,6 @@ torch::Tensor ratio(const Weighted& w) {
   return torch::where(w.den > kNoWeight, w.num / w.den.clamp_min(kNoWeight), torch::zeros_like(w.num));
 }
 
-
 }  // namespace
 
 const char* to_string(ResidualInterpolation v) { return v == ResidualInterpolation::kLinear ? "linear" : "gaussian"; }
