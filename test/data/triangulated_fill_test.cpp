@@ -4,6 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <utility>
+#include <vector>
+
 #include "endoddc/data/baselines.h"
 #include "endoddc/data/random.h"
 #include "endoddc/data/sparse_sampling.h"
@@ -44,6 +48,27 @@ TEST(TriangulatedFill, APlaneIsReproducedInsideTheHullAndNothingIsClaimedOutside
   EXPECT_TRUE(torch::equal(fill.value.masked_select(mask), plane.masked_select(mask)));
   EXPECT_EQ(fill.edge_px.masked_select(mask).abs().max().item<double>(), 0.0);
   EXPECT_GT(fill.edge_px.masked_select(fill.covered & mask.logical_not()).min().item<double>(), 10.0);
+}
+
+TEST(TriangulatedFill, PastTheHullTheNearestSampleAndTwiceItsDistanceCarryOn) {
+  const auto plane = plane_mm();
+  auto mask = torch::zeros({1, kHeight, kWidth}, torch::kBool);
+  for (auto [y, x] : std::vector<std::pair<int, int>>{{10, 10}, {10, 50}, {40, 10}, {40, 50}, {25, 30}}) mask[0][y][x] = true;
+  const auto fill = triangulated_fill(plane, mask);
+  // Inside, the interpolation and the triangle's size; at the samples, their values and 0.
+  EXPECT_TRUE(torch::equal(fill.extended.masked_select(fill.covered), fill.value.masked_select(fill.covered)));
+  EXPECT_TRUE(torch::equal(fill.resolution_px.masked_select(fill.covered), fill.edge_px.masked_select(fill.covered)));
+  // Outside, nearest fill, and twice the distance to the nearest sample: (25, 60) is 10 px right
+  // of the rectangle's edge at x = 50 and 15 px from its corners; (0, 0) is 10 sqrt(2) from (10, 10).
+  const auto outside = fill.covered.logical_not();
+  EXPECT_TRUE(torch::equal(fill.extended.masked_select(outside), nearest_fill(plane * mask).masked_select(outside)));
+  EXPECT_NEAR(fill.resolution_px[0][25][60].item<double>(), 2.0 * std::sqrt(10.0 * 10.0 + 15.0 * 15.0), 1.0);
+  EXPECT_NEAR(fill.resolution_px[0][0][0].item<double>(), 2.0 * std::sqrt(200.0), 1.0);
+  EXPECT_FLOAT_EQ(fill.extended[0][0][0].item<float>(), plane[0][10][10].item<float>());
+  // Without samples nothing is resolved: zero depth, infinite size.
+  const auto empty = triangulated_fill(plane, torch::zeros_like(mask));
+  EXPECT_EQ(empty.extended.abs().sum().item<double>(), 0.0);
+  EXPECT_TRUE(torch::isinf(empty.resolution_px).all().item<bool>());
 }
 
 TEST(TriangulatedFill, FewerThanThreeOrCollinearSamplesCoverOnlyThemselves) {

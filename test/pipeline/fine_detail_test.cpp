@@ -1,5 +1,6 @@
 // The blend toward the samples' linear interpolation: taken where the samples are dense, nothing
-// changed where they are sparse, outside their hull or outside the valid pixels.
+// changed where they are sparse or outside the valid pixels; past the samples' hull toward the
+// nearest sample near it, the network's depth far from it.
 #include "endoddc/pipeline/fine_detail.h"
 
 #include <gtest/gtest.h>
@@ -64,7 +65,37 @@ TEST(FineDetail, DenseSamplesGiveTheirInterpolationSparseOnesLeaveTheNetwork) {
             0.05);
 }
 
-TEST(FineDetail, OutsideTheHullInvalidPixelsAndUntrustedSamplesChangeNothing) {
+TEST(FineDetail, PastTheHullNearSamplesTakeTheNearestOneAndFarPixelsKeepTheNetwork) {
+  const auto gt = wall_mm();
+  const auto network = rippled(gt);
+  const auto valid = torch::ones_like(gt, torch::kBool);
+  // Dense samples on the right half only: their hull ends near x = 40.
+  data::Rng rng(9);
+  auto right = data::sample_uniform(gt, kHeight * kWidth / 4, rng);
+  right.slice(2, 0, kWidth / 2).zero_();
+  const auto fill = data::triangulated_fill(right, right > 0);
+  const auto outside = fill.covered.logical_not();
+  ASSERT_GT(outside.sum().item<int64_t>(), kHeight * kWidth / 3);
+  FineDetailOptions options;
+  ASSERT_TRUE(options.beyond_hull);
+  const auto out = blend(network, valid, right, right > 0, options);
+  // Within two pixels of the nearest sample (resolution_px <= 4, w >= 0.988) the output is the
+  // nearest sample's depth; beyond twice the crossover (w < 0.06) it stays the network's.
+  const auto near = outside & (fill.resolution_px <= 4.0);
+  const auto far = outside & (fill.resolution_px > 2.0 * 2.0 * options.scale * kNetworkPixelPx);
+  ASSERT_GT(near.sum().item<int64_t>(), kHeight);
+  ASSERT_GT(far.sum().item<int64_t>(), kHeight * 4);
+  EXPECT_LT((out - fill.extended).abs().masked_select(near).max().item<double>(), 0.05);
+  EXPECT_LT((out - network).abs().masked_select(far).max().item<double>(), 0.1);
+  // Inside the hull the same blend as without the extension; with it off nothing outside changes.
+  FineDetailOptions hull_only = options;
+  hull_only.beyond_hull = false;
+  const auto inside_only = blend(network, valid, right, right > 0, hull_only);
+  EXPECT_TRUE(torch::equal(inside_only.masked_select(outside), network.masked_select(outside)));
+  EXPECT_TRUE(torch::allclose(inside_only.masked_select(fill.covered), out.masked_select(fill.covered)));
+}
+
+TEST(FineDetail, InvalidPixelsAndUntrustedSamplesChangeNothing) {
   const auto gt = wall_mm();
   const auto network = rippled(gt);
   data::Rng rng(5);

@@ -10,8 +10,11 @@
 //   w = 1 / (1 + (L / (scale * p))^4),
 // L the longest edge of the triangle the pixel lies in and p the size of a network pixel, both in
 // camera pixels. Small triangles (dense samples) take the interpolation, large ones (sparse
-// samples, holes in a stereo match) keep the network's depth; outside the samples' convex hull
-// nothing changes. On the host (CPU tensors).
+// samples, holes in a stereo match) keep the network's depth. Past the samples' convex hull the
+// target is the nearest sample and L twice the distance to it (`beyond_hull`; on the tuning
+// split a grid of 50000 points short of the frame's border lost 67 % to nearest fill in RMSE on
+// the held-out family instead of 76 %, and no cell fell by more than 0.4 points). On the host
+// (CPU tensors).
 #pragma once
 
 #include <torch/torch.h>
@@ -26,6 +29,9 @@ struct FineDetailOptions {
   /// same; > 0. 6 was chosen on a tuning split of its own (README "Sensors and densities"): 4
   /// gave up MAE at a few thousand points, 6 lost no cell that 4 won.
   double scale = 6.0;
+  /// Past the samples' convex hull too, toward the nearest sample, with twice the distance to it
+  /// as the triangle size (data::TriangulatedFill::resolution_px).
+  bool beyond_hull = true;
 
   /// Throws io::ConfigError naming the field.
   void validate() const;
@@ -35,6 +41,7 @@ template <typename V>
 void visit(V& v, FineDetailOptions& o) {
   v.field("enabled", o.enabled);
   v.field("scale", o.scale);
+  v.field("beyond_hull", o.beyond_hull);
 }
 
 /// depth_mm [1,H,W] float (mm, on the camera grid) and valid [1,H,W] bool; sparse_mm [1,H,W]

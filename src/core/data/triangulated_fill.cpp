@@ -4,19 +4,18 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
 
 #include "endoddc/common/depth_constants.h"
 #include "endoddc/data/baselines.h"
+#include "endoddc/data/delaunay.h"
 
 namespace endoddc::data {
 namespace {
 
-// Subdiv2D locates each new point by walking from the last one, so inserting them in a
-// boustrophedon over bands of rows keeps every walk short.
-constexpr int kBandRows = 8;
 // A pixel centre on a triangle's edge belongs to it (both neighbours give it the same value).
 constexpr double kEdgeTolerance = 1e-6;
 
@@ -75,36 +74,50 @@ SampleTriangulation::SampleTriangulation(const torch::Tensor& samples) {
   edge_px_ = torch::zeros({1, height, width}, torch::kFloat);
   const bool* is_sample = samples_.data_ptr<bool>();
 
-  std::vector<cv::Point2f> points;
-  for (int band = 0; band * kBandRows < height; ++band) {
-    const int y_end = std::min(height, (band + 1) * kBandRows);
-    for (int step = 0; step < width; ++step) {
-      const int x = band % 2 == 0 ? step : width - 1 - step;
-      for (int y = band * kBandRows; y < y_end; ++y) {
-        if (is_sample[static_cast<int64_t>(y) * width + x]) points.emplace_back(static_cast<float>(x), static_cast<float>(y));
-      }
+  std::vector<PixelPoint> points;
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      if (is_sample[static_cast<int64_t>(y) * width + x]) points.push_back({x, y});
     }
   }
-  if (points.size() >= 3) {
-    cv::Subdiv2D subdivision(cv::Rect(0, 0, width, height));
-    subdivision.insert(points);
-    std::vector<cv::Vec6f> triangles;
-    subdivision.getTriangleList(triangles);
-    const Raster raster{height, width, corners_.data_ptr<int64_t>(), weights_.data_ptr<float>(), covered.data_ptr<uint8_t>(),
-                        edge_px_.data_ptr<float>()};
-    for (const auto& t : triangles) {
-      std::array<int, 3> x{}, y{};
-      bool inside = true;
-      for (int k = 0; k < 3 && inside; ++k) {
-        x[k] = static_cast<int>(std::lround(t[2 * k]));
-        y[k] = static_cast<int>(std::lround(t[2 * k + 1]));
-        // Subdiv2D's bounding triangle has corners far outside the frame: skip its triangles.
-        inside = x[k] >= 0 && x[k] < width && y[k] >= 0 && y[k] < height && is_sample[static_cast<int64_t>(y[k]) * width + x[k]];
-      }
-      if (inside) rasterize(x, y, raster);
-    }
+  const Raster raster{height, width, corners_.data_ptr<int64_t>(), weights_.data_ptr<float>(), covered.data_ptr<uint8_t>(),
+                      edge_px_.data_ptr<float>()};
+  for (const auto& triangle : delaunay_triangles(points)) {
+    std::array<int, 3> x{}, y{};
+    for (int k = 0; k < 3; ++k) x[k] = points[triangle[k]].x, y[k] = points[triangle[k]].y;
+    rasterize(x, y, raster);
   }
   covered_ = covered.to(torch::kBool);
+  locate_nearest_samples();
+}
+
+void SampleTriangulation::locate_nearest_samples() {
+  const int height = static_cast<int>(samples_.size(1)), width = static_cast<int>(samples_.size(2));
+  const int64_t pixels = static_cast<int64_t>(height) * width;
+  nearest_ = torch::arange(pixels, torch::kLong);
+  resolution_px_ = torch::full({1, height, width}, std::numeric_limits<float>::infinity());
+  if (!samples_.any().item<bool>()) return;
+  // The same distance transform as nearest_fill: each sample its own label, every other pixel
+  // the label of the nearest sample.
+  auto missing_pixels = samples_.logical_not().to(torch::kUInt8).contiguous();
+  const cv::Mat missing(height, width, CV_8U, missing_pixels.data_ptr<uint8_t>());
+  cv::Mat distance, labels;
+  cv::distanceTransform(missing, distance, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+  double max_label = 0.0;
+  cv::minMaxLoc(labels, nullptr, &max_label);
+  std::vector<int64_t> sample_of_label(static_cast<size_t>(max_label) + 1, 0);
+  const bool* is_sample = samples_.data_ptr<bool>();
+  for (int64_t i = 0; i < pixels; ++i) {
+    if (is_sample[i]) sample_of_label[static_cast<size_t>(labels.ptr<int>()[i])] = i;
+  }
+  int64_t* nearest = nearest_.data_ptr<int64_t>();
+  float* resolution = resolution_px_.data_ptr<float>();
+  const float* edge = edge_px_.data_ptr<float>();
+  const bool* covered = covered_.data_ptr<bool>();
+  for (int64_t i = 0; i < pixels; ++i) {
+    nearest[i] = sample_of_label[static_cast<size_t>(labels.ptr<int>()[i])];
+    resolution[i] = covered[i] ? edge[i] : 2.0f * distance.ptr<float>()[i];
+  }
 }
 
 TriangulatedFill SampleTriangulation::interpolate(const torch::Tensor& values) const {
@@ -112,13 +125,16 @@ TriangulatedFill SampleTriangulation::interpolate(const torch::Tensor& values) c
               values.sizes());
   const auto v = values.to(torch::kCPU, torch::kFloat).reshape({-1});
   const auto blended = (v.index({corners_}) * weights_).sum(0).view(samples_.sizes());  // [1,H,W]
-  return {torch::where(covered_, blended, torch::zeros_like(blended)), covered_, edge_px_};
+  const auto value = torch::where(covered_, blended, torch::zeros_like(blended));
+  const auto nearest = samples_.any().item<bool>() ? v.index({nearest_}).view(samples_.sizes()) : torch::zeros_like(blended);
+  return {value, covered_, edge_px_, torch::where(covered_, blended, nearest), resolution_px_};
 }
 
 TriangulatedFill triangulated_fill(const torch::Tensor& values, const torch::Tensor& samples) {
   auto fill = SampleTriangulation(samples).interpolate(values);
   const auto device = values.device();
-  return {fill.value.to(device), fill.covered.to(device), fill.edge_px.to(device)};
+  return {fill.value.to(device), fill.covered.to(device), fill.edge_px.to(device), fill.extended.to(device),
+          fill.resolution_px.to(device)};
 }
 
 torch::Tensor linear_fill(const torch::Tensor& sparse_depth_mm) {

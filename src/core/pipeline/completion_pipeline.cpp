@@ -398,8 +398,8 @@ CompletionResult CompletionPipeline::complete(const CompletionInput& input) {
   // A network pixel spans 1 / scale input pixels.
   const double network_pixel_px = 1.0 / std::min(geometry.scale_x(), geometry.scale_y());
   auto depth_mm = restored.depth_mm;  // [1,H,W]
-  // One triangulation of the measured valid pixels for both steps (Subdiv2D is most of their cost
-  // at tens of thousands of points).
+  // One triangulation of the measured valid pixels for both steps (it is most of their cost at
+  // tens of thousands of points).
   const bool triangles = options_.fine_detail.enabled ||
                          (options_.sample_correction.enabled &&
                           options_.sample_correction.interpolation == ResidualInterpolation::kLinear);

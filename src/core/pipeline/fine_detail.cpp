@@ -26,10 +26,14 @@ torch::Tensor add_fine_detail(const torch::Tensor& depth_mm, const torch::Tensor
   if (triangulation.samples().sum().item<int64_t>() < 3) return depth_mm;
   const auto linear = triangulation.interpolate(sparse_mm);
   const double crossover_px = options.scale * network_pixel_px;
-  const auto weight = 1.0 / (1.0 + (linear.edge_px / crossover_px).pow(kBlendPower));
+  const auto& size = options.beyond_hull ? linear.resolution_px : linear.edge_px;
+  const auto& target = options.beyond_hull ? linear.extended : linear.value;
+  const auto weight = 1.0 / (1.0 + (size / crossover_px).pow(kBlendPower));
   const auto depth = depth_mm.to(torch::kCPU, torch::kFloat);
-  const auto blended = depth + weight * (linear.value - depth);
-  return torch::where(linear.covered & valid.to(torch::kCPU, torch::kBool), blended, depth).to(depth_mm.device());
+  const auto blended = depth + weight * (target - depth);
+  const auto region = options.beyond_hull ? valid.to(torch::kCPU, torch::kBool)
+                                          : linear.covered & valid.to(torch::kCPU, torch::kBool);
+  return torch::where(region, blended, depth).to(depth_mm.device());
 }
 
 }  // namespace endoddc::pipeline

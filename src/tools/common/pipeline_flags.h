@@ -60,6 +60,9 @@ inline void add_pipeline_flags(CLI::App& app, pipeline::PipelineOptions& options
     app.add_option("--fine-detail-scale", options.fine_detail.scale,
                    "fine detail: the triangle size at which the samples' interpolation and the network weigh the same, in network "
                    "pixels (pipeline option fine_detail.scale)");
+    app.add_option("--fine-detail-beyond-hull", options.fine_detail.beyond_hull,
+                   "fine detail: true | false, blend past the samples' convex hull too, toward the nearest sample "
+                   "(pipeline option fine_detail.beyond_hull)");
     auto& interpolation = options.sample_correction.interpolation;
     app.add_option_function<std::string>(
            "--correction-interpolation",
