@@ -104,6 +104,7 @@ TEST(Delaunay, TooFewOrCollinearPointsHaveNoTrianglesAndOutOfRangeOnesAreRefused
   EXPECT_TRUE(delaunay_triangles({{0, 0}, {2, 1}, {4, 2}, {8, 4}}).empty());
   EXPECT_EQ(delaunay_triangles({{0, 0}, {2, 1}, {4, 2}, {8, 4}, {3, 0}}).size(), 3u);
   EXPECT_THROW(delaunay_triangles({{0, 0}, {1, 0}, {-1, 3}}), std::invalid_argument);
+  EXPECT_THROW(delaunay_triangles({{-1, 0}}), std::invalid_argument);
   EXPECT_THROW(delaunay_triangles({{0, 0}, {1, 0}, {0, 40000}}), std::invalid_argument);
 }
 

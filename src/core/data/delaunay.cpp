@@ -50,8 +50,13 @@ class Sweep {
   explicit Sweep(const std::vector<PixelPoint>& points) : points_(points) {}
 
   std::vector<std::array<int32_t, 3>> run() {
-    const auto n = static_cast<int32_t>(points_.size());
-    if (n < 3 || !choose_seed()) return {};
+    for (const auto& p : points_) {
+      if (p.x < 0 || p.y < 0 || p.x >= kCoordinateLimit || p.y >= kCoordinateLimit) {
+        throw std::invalid_argument("delaunay_triangles: pixel (" + std::to_string(p.x) + ", " + std::to_string(p.y) +
+                                    ") is outside [0, 32768)");
+      }
+    }
+    if (points_.size() < 3 || !choose_seed()) return {};
     sort_by_distance_from_seed_circumcentre();
     start_hull();
     for (int32_t i : order_) {
@@ -69,10 +74,6 @@ class Sweep {
   bool choose_seed() {
     int64_t min_x = kCoordinateLimit, min_y = kCoordinateLimit, max_x = -1, max_y = -1;
     for (const auto& p : points_) {
-      if (p.x < 0 || p.y < 0 || p.x >= kCoordinateLimit || p.y >= kCoordinateLimit) {
-        throw std::invalid_argument("delaunay_triangles: pixel (" + std::to_string(p.x) + ", " + std::to_string(p.y) +
-                                    ") is outside [0, 32768)");
-      }
       min_x = std::min<int64_t>(min_x, p.x), max_x = std::max<int64_t>(max_x, p.x);
       min_y = std::min<int64_t>(min_y, p.y), max_y = std::max<int64_t>(max_y, p.y);
     }
