@@ -52,6 +52,7 @@ class SampleTriangulation {
   torch::Tensor edge_px_;  // [1,H,W] float32
   torch::Tensor nearest_;        // [H*W] int64: flat pixel index of the nearest sample (itself without samples)
   torch::Tensor resolution_px_;  // [1,H,W] float32
+  bool has_samples_ = false;
 };
 
 /// SampleTriangulation(samples).interpolate(values), on the values' device.

@@ -136,7 +136,6 @@ class Sweep {
     hull_next_[i2] = hull_prev_[i1] = i0;
     hull_triangle_[i0] = 0, hull_triangle_[i1] = 1, hull_triangle_[i2] = 2;
     for (int32_t i : seed_) hash_[hash_key(i)] = i;
-    hull_start_ = i0;
     add_triangle(i0, i1, i2, kNone, kNone, kNone);
   }
 
@@ -178,7 +177,7 @@ class Sweep {
         e = q;
       }
     }
-    hull_start_ = hull_prev_[i] = e;
+    hull_prev_[i] = e;
     hull_next_[e] = hull_prev_[next] = i;
     hull_next_[i] = next;
     hash_[hash_key(i)] = i;
@@ -251,7 +250,6 @@ class Sweep {
   std::vector<int32_t> order_;
   double centre_x_ = 0, centre_y_ = 0;
   std::vector<int32_t> hull_next_, hull_prev_, hull_triangle_, hash_;
-  int32_t hull_start_ = kNone;
   std::vector<int32_t> corners_;   // 3 per triangle
   std::vector<int32_t> opposite_;  // per half-edge: the twin half-edge in the neighbouring triangle
   std::vector<int32_t> flip_stack_;

@@ -10,7 +10,6 @@
 #include <opencv2/imgproc.hpp>
 
 #include "endoddc/common/depth_constants.h"
-#include "endoddc/data/baselines.h"
 #include "endoddc/data/delaunay.h"
 
 namespace endoddc::data {
@@ -96,7 +95,8 @@ void SampleTriangulation::locate_nearest_samples() {
   const int64_t pixels = static_cast<int64_t>(height) * width;
   nearest_ = torch::arange(pixels, torch::kLong);
   resolution_px_ = torch::full({1, height, width}, std::numeric_limits<float>::infinity());
-  if (!samples_.any().item<bool>()) return;
+  has_samples_ = samples_.any().item<bool>();
+  if (!has_samples_) return;
   // The same distance transform as nearest_fill: each sample its own label, every other pixel
   // the label of the nearest sample.
   auto missing_pixels = samples_.logical_not().to(torch::kUInt8).contiguous();
@@ -126,7 +126,7 @@ TriangulatedFill SampleTriangulation::interpolate(const torch::Tensor& values) c
   const auto v = values.to(torch::kCPU, torch::kFloat).reshape({-1});
   const auto blended = (v.index({corners_}) * weights_).sum(0).view(samples_.sizes());  // [1,H,W]
   const auto value = torch::where(covered_, blended, torch::zeros_like(blended));
-  const auto nearest = samples_.any().item<bool>() ? v.index({nearest_}).view(samples_.sizes()) : torch::zeros_like(blended);
+  const auto nearest = has_samples_ ? v.index({nearest_}).view(samples_.sizes()) : torch::zeros_like(blended);
   return {value, covered_, edge_px_, torch::where(covered_, blended, nearest), resolution_px_};
 }
 
@@ -140,9 +140,7 @@ TriangulatedFill triangulated_fill(const torch::Tensor& values, const torch::Ten
 torch::Tensor linear_fill(const torch::Tensor& sparse_depth_mm) {
   TORCH_CHECK(sparse_depth_mm.dim() == 3 && sparse_depth_mm.size(0) == 1, "linear_fill: sparse depth must be [1,H,W]");
   const auto sparse = sparse_depth_mm.to(torch::kCPU, torch::kFloat);
-  const auto nearest = nearest_fill(sparse);
-  const auto linear = triangulated_fill(sparse, sparse > kValidDepthThresholdMm);
-  return torch::where(linear.covered, linear.value, nearest).to(sparse_depth_mm.device());
+  return triangulated_fill(sparse, sparse > kValidDepthThresholdMm).extended.to(sparse_depth_mm.device());
 }
 
 }  // namespace endoddc::data
