@@ -135,6 +135,33 @@ TEST(SensorRange, SamplesDrawTheirOwnSensorReproducibly) {
   EXPECT_FALSE(torch::equal(sparse_of(3, 1), sparse_of(3, 2)));  // a new epoch, a new sensor
 }
 
+TEST(SensorRange, RgbDropoutFlattensTheImageAfterTheSensorHasReadIt) {
+  SampleProcessing keep;
+  keep.sensor_range = SensorRange{};
+  keep.sensor_range->uniform_weight = keep.sensor_range->grid_weight = keep.sensor_range->spots_weight = 0.0;
+  SampleProcessing drop = keep;  // stereo only: the pattern that reads the texture
+  drop.rgb_dropout = 1.0;
+  const auto frame = textured_frame(128, 160);
+  const auto kept = keep.apply(frame, 4, 1), dropped = drop.apply(frame, 4, 1);
+  EXPECT_TRUE(torch::equal(kept.rgb, frame.rgb));
+  EXPECT_GT(measured(kept.sparse_depth_mm), 0);
+  EXPECT_TRUE(torch::equal(dropped.sparse_depth_mm, kept.sparse_depth_mm));  // drawn from the textured image
+  const auto mean = frame.rgb.mean({1, 2}, /*keepdim=*/true);
+  EXPECT_TRUE(torch::allclose(dropped.rgb, mean.expand_as(frame.rgb)));
+  EXPECT_EQ(dropped.rgb.sizes(), frame.rgb.sizes());
+
+  drop.rgb_dropout = 0.3;
+  auto flattened = [&](uint64_t index, uint64_t epoch) {
+    const auto rgb = drop.apply(frame, index, epoch).rgb;
+    return (rgb.amax({1, 2}) == rgb.amin({1, 2})).all().item<bool>();
+  };
+  int64_t count = 0;
+  const int64_t samples = 300;
+  for (int64_t i = 0; i < samples; ++i) count += flattened(i, 2);
+  EXPECT_NEAR(count / static_cast<double>(samples), 0.3, 0.08);
+  for (uint64_t i = 0; i < 20; ++i) EXPECT_EQ(flattened(i, 3), flattened(i, 3));  // seeded per (epoch, index)
+}
+
 TEST(SensorRange, BadRangesAndCountsAreRefused) {
   SensorRange r;
   r.min_points = 0;

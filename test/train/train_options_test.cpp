@@ -33,8 +33,10 @@ data:
     max_outlier_fraction: 0.05
   frames: 17
   val_frames: 3
+  frames_per_scene: 4
   seed: 7
   workers: 2
+  rgb_dropout: 0.25
 model: tiny
 init_weights: /weights/imagenet.safetensors
 init_prefix: backbone.
@@ -88,6 +90,8 @@ void expect_every_key(const TrainOptions& o) {
   EXPECT_EQ(o.data.sensors.max_outlier_fraction, 0.05);
   EXPECT_EQ(o.data.frames, 17);
   EXPECT_EQ(o.data.val_frames, 3);
+  EXPECT_EQ(o.data.frames_per_scene, 4);
+  EXPECT_EQ(o.data.rgb_dropout, 0.25);
   EXPECT_EQ(o.data.seed, 7u);
   EXPECT_EQ(o.data.workers, 2);
   EXPECT_EQ(o.model, "tiny");
@@ -197,6 +201,10 @@ TEST(TrainOptions, InvalidValuesNameTheKey) {
       {"data: {sensors: {min_points: 100, max_points: 50}}", "'data.sensors'"},
       {"data: {sensors: {noise_probability: 2}}", "'data.sensors'"},
       {"data: {frames: 0}", "'data.frames'"},
+      {"data: {frames_per_scene: 0}", "'data.frames_per_scene'"},
+      {"data: {rgb_dropout: 1.5}", "'data.rgb_dropout'"},
+      {"data: {rgb_dropout: -0.1}", "'data.rgb_dropout'"},
+      {"data: {rgb_dropout: .nan}", "'data.rgb_dropout'"},
       {"data: {workers: -1}", "'data.workers'"},
       {"data: {format: c3vd}", "'data.dir'"},
       {"data: {format: h5, dir: /d}", "'data.split'"},

@@ -21,6 +21,10 @@ struct SampleProcessing {
   /// Set: every sample draws its own sensor from this range (draw_sensor, at the sample's size),
   /// replacing `sparse`'s pattern, count and noise; `sparse` must be set and keeps its mask-out.
   std::optional<SensorRange> sensor_range;
+  /// Probability that a sample's RGB is replaced by its per-channel mean after the sparse depth
+  /// is drawn (the stereo pattern reads the texture first): a sample the network must complete from
+  /// the depth alone, so it cannot lean on shading and texture it may never see again. In [0, 1].
+  double rgb_dropout = 0.0;
   /// Seed of all the randomness (the reference seeds 43 for testing).
   uint64_t seed = 43;
 

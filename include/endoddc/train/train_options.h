@@ -34,6 +34,8 @@ struct TrainDataOptions {
   data::SensorRange sensors;
   int64_t frames = 1000;     ///< synthetic: training frames per epoch
   int64_t val_frames = 50;   ///< synthetic: validation frames (other seeds); 0 = no validation
+  /// synthetic: consecutive frames of one scene (one camera path); fewer = more scenes per epoch.
+  int64_t frames_per_scene = 25;
   uint64_t seed = 43;        ///< scene seeds (synthetic) and the sparse-sampling stream
   int64_t workers = 0;       ///< loader threads; 0 = load on the training thread
   int64_t height = 256;      ///< synthetic: rendered frame size (= the model's input size)
@@ -44,6 +46,9 @@ struct TrainDataOptions {
   /// The reference's training augmentation (flip, rotation, zoom, colour jitter, crop back to
   /// height x width; NETWORK.md §11.6).
   bool augment = true;
+  /// Training only: the probability that a sample's RGB is flattened to its mean colour
+  /// (data::SampleProcessing::rgb_dropout). 0 = the reference's training.
+  double rgb_dropout = 0.0;
 };
 
 /// AdamW over all parameters, no parameter groups (NETWORK.md §11.5).
@@ -139,12 +144,14 @@ void visit(V& v, TrainDataOptions& o) {
   visit_child(v, "sensors", o.sensors);
   v.field("frames", o.frames);
   v.field("val_frames", o.val_frames);
+  v.field("frames_per_scene", o.frames_per_scene);
   v.field("seed", o.seed);
   v.field("workers", o.workers);
   v.field("height", o.height);
   v.field("width", o.width);
   v.field("randomize", o.randomize);
   v.field("augment", o.augment);
+  v.field("rgb_dropout", o.rgb_dropout);
 }
 
 template <typename V>

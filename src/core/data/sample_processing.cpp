@@ -2,6 +2,11 @@
 
 namespace endoddc::data {
 
+namespace {
+// Its own stream, so switching the dropout on leaves every other draw of the sample as it was.
+constexpr uint64_t kRgbDropoutStream = 0x72676264726f70ULL;
+}  // namespace
+
 DepthSample SampleProcessing::apply(DepthSample raw, uint64_t index, uint64_t epoch) const {
   Rng rng(mix_seed(mix_seed(seed, epoch), index));
   DepthSample s = transform ? transform->apply(raw, rng) : std::move(raw);
@@ -12,6 +17,8 @@ DepthSample SampleProcessing::apply(DepthSample raw, uint64_t index, uint64_t ep
   } else {
     s.sparse_depth_mm = sparse ? simulate_sparse_depth(s, *sparse, rng) : torch::zeros_like(s.gt_depth_mm);
   }
+  if (rgb_dropout > 0.0 && Rng(mix_seed(mix_seed(mix_seed(seed, epoch), index), kRgbDropoutStream)).bernoulli(rgb_dropout))
+    s.rgb = s.rgb.mean({1, 2}, /*keepdim=*/true).expand_as(s.rgb).contiguous();
   check_sample(s);
   return s;
 }

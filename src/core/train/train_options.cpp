@@ -77,8 +77,11 @@ void TrainOptions::validate() const {
   if (data.format == DataFormat::kSynthetic) {
     require(data.frames >= 1, "data.frames", "must be >= 1", data.frames);
     require(data.val_frames >= 0, "data.val_frames", "must be >= 0", data.val_frames);
+    require(data.frames_per_scene >= 1, "data.frames_per_scene", "must be >= 1", data.frames_per_scene);
   }
   require(data.workers >= 0, "data.workers", "must be >= 0", data.workers);
+  require(std::isfinite(data.rgb_dropout) && data.rgb_dropout >= 0.0 && data.rgb_dropout <= 1.0, "data.rgb_dropout",
+          "must be in [0, 1]", data.rgb_dropout);
   const std::string size_rule = "must be a multiple of " + std::to_string(model::kInputMultiple) + " of at least " +
                                 std::to_string(model::kMinInputSide);
   for (const auto& [key, side] : {std::pair<const char*, int64_t>{"data.height", data.height},

@@ -86,6 +86,7 @@ data::SampleProcessing processing_for(const TrainDataOptions& d, bool training) 
   sparse.uniform_count = d.points;
   p.sparse = sparse;
   if (training && d.sensor_range) p.sensor_range = d.sensors;
+  if (training) p.rgb_dropout = d.rgb_dropout;
   p.seed = training ? d.seed : data::mix_seed(d.seed, kValidationScenes);
   return p;
 }
@@ -100,7 +101,7 @@ SampleSource make_source(const TrainDataOptions& d, bool training) {
       o.render.height = d.height;
       o.render.width = d.width;
       o.frames = training ? d.frames : d.val_frames;
-      o.frames_per_sequence = std::min<int64_t>(o.frames, 25);
+      o.frames_per_sequence = std::min(o.frames, d.frames_per_scene);
       o.seed = training ? d.seed : data::mix_seed(d.seed, kValidationScenes);
       if (d.randomize) o.randomization = synthetic::training_randomization();
       return wrap(synthetic::SyntheticColonDataset(o, processing));
