@@ -2,7 +2,7 @@
 # 2-step trailing diffusion, with the nearest pre-fill (model/prefill.h): the backbone's depth stem
 # sees nearest fill of the sparse map instead of the map itself, so every pixel of its depth input
 # carries a measured-depth estimate however few the samples are. Fine-tuned from the sparse-map
-# model by config/train/shipped_prefill.yaml and config/train/shipped_prefill_more.yaml.
+# model by config/train/shipped_prefill.yaml, shipped_prefill_more.yaml and shipped_rgb_dropout.yaml.
 preset: tiny
 input_height: 128
 input_width: 160

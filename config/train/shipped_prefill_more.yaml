@@ -1,6 +1,7 @@
-# The fifth and last stage of the shipped default model (models/endoddc_cpu.safetensors): the fourth
-# stage (config/train/shipped_prefill.yaml) trained two more epochs on other scenes and sensor
-# draws (seed 46), 1500 steps of 2 images; its model_last.safetensors is the shipped file.
+# The fifth stage of the shipped default model (models/endoddc_cpu.safetensors): the fourth stage
+# (config/train/shipped_prefill.yaml) trained two more epochs on other scenes and sensor draws
+# (seed 46), 1500 steps of 2 images; the sixth and last (shipped_rgb_dropout.yaml) starts from its
+# model_last.safetensors.
 #   endoddc_train --config config/train/shipped_prefill_more.yaml --out runs/shipped_prefill_more
 data:
   format: synthetic

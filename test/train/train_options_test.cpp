@@ -2,6 +2,7 @@
 // are errors that name the key.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <string>
 
 #include "endoddc/train/train_options.h"
@@ -243,6 +244,20 @@ TEST(TrainOptions, TheShippedModelsSensorStageDrawsSensorsOverTheDocumentedRange
   EXPECT_GT(options.data.sensors.grid_weight, 0.0);
   EXPECT_GT(options.data.sensors.spots_weight, 0.0);
   EXPECT_GT(options.data.sensors.noise_probability, 0.0);
+}
+
+TEST(TrainOptions, EveryConfigOfTheRepositoryParsesAndTheShippedLastStageHasDepthOnlySamples) {
+  int64_t configs = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(test::source_dir() + "/config/train")) {
+    if (entry.path().extension() != ".yaml") continue;
+    ++configs;
+    EXPECT_NO_THROW(load_train_options(entry.path().string()).validate()) << entry.path();
+  }
+  EXPECT_GE(configs, 8);
+  const auto last = load_train_options(test::source_dir() + "/config/train/shipped_rgb_dropout.yaml");
+  EXPECT_GT(last.data.rgb_dropout, 0.0);
+  EXPECT_LT(last.data.frames_per_scene, 25);
+  EXPECT_TRUE(last.data.sensor_range);
 }
 
 TEST(TrainOptions, UnreadableFileIsAConfigError) {
