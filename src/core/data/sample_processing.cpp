@@ -8,7 +8,8 @@ constexpr uint64_t kRgbDropoutStream = 0x72676264726f70ULL;
 }  // namespace
 
 DepthSample SampleProcessing::apply(DepthSample raw, uint64_t index, uint64_t epoch) const {
-  Rng rng(mix_seed(mix_seed(seed, epoch), index));
+  const uint64_t sample_seed = mix_seed(mix_seed(seed, epoch), index);
+  Rng rng(sample_seed);
   DepthSample s = transform ? transform->apply(raw, rng) : std::move(raw);
   if (sparse && sensor_range) {
     auto sensor = draw_sensor(*sensor_range, s.gt_depth_mm.size(1), s.gt_depth_mm.size(2), rng);
@@ -17,7 +18,7 @@ DepthSample SampleProcessing::apply(DepthSample raw, uint64_t index, uint64_t ep
   } else {
     s.sparse_depth_mm = sparse ? simulate_sparse_depth(s, *sparse, rng) : torch::zeros_like(s.gt_depth_mm);
   }
-  if (rgb_dropout > 0.0 && Rng(mix_seed(mix_seed(mix_seed(seed, epoch), index), kRgbDropoutStream)).bernoulli(rgb_dropout))
+  if (rgb_dropout > 0.0 && Rng(mix_seed(sample_seed, kRgbDropoutStream)).bernoulli(rgb_dropout))
     s.rgb = s.rgb.mean({1, 2}, /*keepdim=*/true).expand_as(s.rgb).contiguous();
   check_sample(s);
   return s;
