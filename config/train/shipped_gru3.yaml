@@ -1,0 +1,45 @@
+# A tuning row of the README ("Sensors and densities"), not shipped: stage 6
+# (shipped_rgb_dropout.yaml) fine-tuned three more epochs with three ConvGRU iterations
+# (config/model/cpu_gru3.yaml), otherwise shipped_rgb_dropout_more.yaml at stage 6's rate.
+#   endoddc_train --config config/train/shipped_gru3.yaml --out runs/shipped_gru3
+data:
+  format: synthetic
+  points: 500
+  sensor_range: true
+  sensors:
+    min_points: 30
+    max_points: 60000
+    uniform_weight: 0.4
+    grid_weight: 0.2
+    spots_weight: 0.2
+    stereo_weight: 0.2
+    noise_probability: 0.5
+    max_noise_sigma_mm: 0.2
+    max_noise_relative: 0.01
+    max_outlier_fraction: 0.01
+  frames: 1500
+  frames_per_scene: 5
+  val_frames: 20
+  seed: 49
+  workers: 0
+  height: 128
+  width: 160
+  randomize: true
+  augment: true
+  rgb_dropout: 0.3
+model: config/model/cpu_gru3.yaml
+init_weights: runs/shipped_rgb_dropout/model_last.safetensors
+optimizer:
+  lr: 1.5e-4
+  weight_decay: 0.01
+schedule:
+  warmup_epochs: 0
+  milestones: [1, 2]
+  gamma: 0.4
+epochs: 3
+batch_size: 2
+checkpoint_every_steps: 250
+keep_checkpoints: 2
+seed: 49
+threads: 1
+out_dir: runs/shipped_gru3
