@@ -16,7 +16,9 @@ option(ENDODDC_BUILD_TESTS "Build the unit and parity tests (plain CMake, withou
 option(ENDODDC_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(ENDODDC_USE_PCH "Precompile the libtorch headers" ON)
 option(ENDODDC_BUILD_ROS "Build the ROS package (needs catkin; OFF: the ROS-free core only, plain CMake)" ON)
-set(ENDODDC_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH
+# Beside the checkout, also when a catkin workspace links the checkout into its src/.
+get_filename_component(endoddc_checkout "${CMAKE_CURRENT_SOURCE_DIR}" REALPATH)
+set(ENDODDC_SHARED_DIR "${endoddc_checkout}/../shared" CACHE PATH
     "Folder with design/, golden/ and reference/ (the parity tests read it)")
 
 # ---------------------------------------------------------------------------------------------

@@ -1,15 +1,24 @@
 #!/usr/bin/env bash
 # The package as a robot team uses it: a fresh catkin workspace with endoddc in src/, catkin_make and
-# catkin_make install (tests off, to keep the build short); two torchrun ranks of the workspace's
-# endoddc_train, launched as the README does; then, from the install space alone (a clean
-# environment that sources only install/setup.bash):
-#   - rospack finds endoddc and lists its nodelet plugin;
+# catkin_make install; two torchrun ranks of the workspace's endoddc_train, launched as the README
+# does; then, from the install space alone (a clean environment that sources only install/setup.bash):
+#   - rospack find endoddc and lists its nodelet plugin;
 #   - a downstream package (test/workspace/endoddc_stats_listener), built in a second workspace on
 #     top of the install space, find_package(catkin REQUIRED COMPONENTS endoddc)s and uses
 #     endoddc/CompletionStats;
 #   - roslaunch endoddc endoddc.launch loads the nodelet and publishes depth and stats for a few
 #     frames of a synthetic bag written by the installed endoddc_synth_bag, as that package sees them.
-#   scripts/check_workspace.sh [WORKSPACE_PARENT]     (default: a temporary folder, removed after)
+#   scripts/check_workspace.sh [--pypi-torch] [WORKSPACE_PARENT]
+#     WORKSPACE_PARENT  holds catkin_ws/ and overlay_ws/ (default: a temporary folder, removed after;
+#                       a given one keeps catkin_ws/build and devel/ for the next run, the install
+#                       space and the overlay are made anew)
+#     (default)         Debian's libtorch, tests off: the CPU robot's workspace
+#     --pypi-torch      the GPU robot's workspace: PyPI's torch (scripts/pypi_torch.sh, installed into
+#                       WORKSPACE_PARENT/venv), tests on, and every test run in the workspace's build
+#                       before it is installed; CI's second leg (scripts/run_tests.sh), so the wheel's
+#                       build is built once and both tested and installed
+# catkin_make runs with --use-ninja: Make orders each target's compiles after the libraries it
+# links, which on 2 cores leaves one idle along the core's chain of libraries.
 # Exits non-zero on the first check that fails, with its log.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -69,28 +78,63 @@ if [ "${1:-}" = "--from-install" ]; then
   exit 0
 fi
 
+pypi_torch=false
+if [ "${1:-}" = "--pypi-torch" ]; then
+  pypi_torch=true
+  shift
+fi
 parent="${1:-}"
 cleanup=false
 if [ -z "$parent" ]; then
   parent="$(mktemp -d)"
   cleanup=true
 fi
+mkdir -p "$parent"
+parent="$(cd "$parent" && pwd)"
 ws="$parent/catkin_ws"
 overlay="$parent/overlay_ws"
+jobs="${ENDODDC_JOBS:-$(nproc)}"
 # shellcheck source=scripts/install_deps.sh
 source "$root/scripts/install_deps.sh"
 endoddc_install_deps
 export PATH="/usr/bin:$PATH"
-rm -rf "$ws" "$overlay"
+rm -rf "$ws/src" "$ws/install" "$overlay"
 mkdir -p "$ws/src"
 ln -s "$root" "$ws/src/endoddc"
+
+cmake_args=(-DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3)
+if $pypi_torch; then
+  # shellcheck source=scripts/pypi_torch.sh
+  source "$root/scripts/pypi_torch.sh"
+  torch_dir="$(endoddc_pypi_torch "$parent/venv")"
+  link_flags="$(endoddc_pypi_torch_link_flags)"
+  cmake_args+=(-DCATKIN_ENABLE_TESTING=ON "-DTorch_DIR=$torch_dir/share/cmake/Torch"
+               "-DCMAKE_EXE_LINKER_FLAGS=$link_flags" "-DCMAKE_SHARED_LINKER_FLAGS=$link_flags")
+  what="PyPI's torch==$ENDODDC_TORCH_VERSION, tests on"
+else
+  cmake_args+=(-DCATKIN_ENABLE_TESTING=OFF)
+  what="Debian's libtorch, tests off"
+fi
+# shellcheck disable=SC2206
+cmake_args+=(${ENDODDC_CMAKE_ARGS:-})
 started=$(date +%s)
-echo "check_workspace: catkin_make in $ws (tests off)"
-(cd "$ws" && catkin_make -DCMAKE_BUILD_TYPE=Release -DCATKIN_ENABLE_TESTING=OFF -DPYTHON_EXECUTABLE=/usr/bin/python3 \
-  -j"${ENDODDC_JOBS:-$(nproc)}" ${ENDODDC_CMAKE_ARGS:-} >"$parent/catkin_make.log" 2>&1) ||
+echo "check_workspace: catkin_make in $ws ($what)"
+(cd "$ws" && catkin_make --use-ninja "${cmake_args[@]}" -j"$jobs" >"$parent/catkin_make.log" 2>&1) ||
   { tail -n 60 "$parent/catkin_make.log"; echo "check_workspace: FAIL: catkin_make" >&2; exit 1; }
-echo "check_workspace: built in $(( $(date +%s) - started )) s; catkin_make install"
-(cd "$ws" && catkin_make install -j"${ENDODDC_JOBS:-$(nproc)}" >"$parent/catkin_make_install.log" 2>&1) ||
+echo "check_workspace: built in $(( $(date +%s) - started )) s"
+if $pypi_torch; then
+  (cd "$ws" && catkin_make --use-ninja tests -j"$jobs" >"$parent/catkin_make_tests.log" 2>&1) ||
+    { tail -n 60 "$parent/catkin_make_tests.log"; echo "check_workspace: FAIL: catkin_make tests" >&2; exit 1; }
+  echo "check_workspace: tests built in $(( $(date +%s) - started )) s; every test, in the workspace's build"
+  tests_started=$(date +%s)
+  # Each test binary is one CTest entry; libtorch's thread pool is kept small on small machines.
+  ROS_HOME="$ws/build/ros_home" OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}" \
+    ctest --test-dir "$ws/build" --output-on-failure --timeout 1800 -j 1 ||
+    { echo "check_workspace: FAIL: tests in the workspace's build ($what)" >&2; exit 1; }
+  echo "check_workspace: tests passed in $(( $(date +%s) - tests_started )) s"
+fi
+echo "check_workspace: catkin_make install"
+(cd "$ws" && catkin_make --use-ninja install -j"$jobs" >"$parent/catkin_make_install.log" 2>&1) ||
   { tail -n 60 "$parent/catkin_make_install.log"; echo "check_workspace: FAIL: catkin_make install" >&2; exit 1; }
 # The README's torchrun launch in this layout: the trainer and the torchrun that the workspace
 # build's endoddc_layout.sh names, two ranks, two steps of the tiny preset.

@@ -3,11 +3,14 @@
 # twice: against Debian's libtorch (1.13, CPU), and against the libtorch a GPU robot runs, PyPI's
 # torch==2.9.1 (a CUDA build: the CUDA code paths compile and link; the *_CUDA tests skip without a
 # device), so neither build can break unseen.
-# Between the two, scripts/check_workspace.sh builds and installs the package in a fresh catkin
-# workspace and runs it from the install space.
+# The second leg is scripts/check_workspace.sh --pypi-torch: the package built with catkin_make in a
+# fresh catkin workspace against the wheel's libtorch, every test run in that build, then
+# catkin_make install and the checks of the install space; one build is both tested and installed.
 #   scripts/run_tests.sh            build folders: build/ and build-pypi-torch/ (ENDODDC_BUILD_DIR,
-#                                   ENDODDC_PYPI_BUILD_DIR); ENDODDC_PYPI_TORCH=0 skips the second,
-#                                   ENDODDC_WORKSPACE_CHECK=0 the workspace check
+#                                   ENDODDC_PYPI_BUILD_DIR: the workspace, its overlay and the venv);
+#                                   ENDODDC_PYPI_TORCH=0 checks the workspace with Debian's libtorch
+#                                   instead (tests off: the first leg ran them),
+#                                   ENDODDC_WORKSPACE_CHECK=0 skips the second leg
 # Extra CMake arguments may be passed in ENDODDC_CMAKE_ARGS (e.g. -DTorch_DIR=... for another libtorch).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -24,9 +27,11 @@ export ROS_HOME="$build/ros_home"
 mkdir -p "$ROS_HOME"
 
 # Debian's pluginlib (pulled in by nodelet) runs ament's Python helpers: they need the system Python.
+started=$(date +%s)
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 \
   -DPython3_EXECUTABLE=/usr/bin/python3 ${ENDODDC_CMAKE_ARGS:-}
 cmake --build "$build" -j "$jobs" --target all tests
+echo "endoddc: Debian's libtorch: built in $(( $(date +%s) - started )) s"
 
 # Each test binary is one CTest entry; libtorch's thread pool is kept small on small machines.
 export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
@@ -34,22 +39,10 @@ started=$(date +%s)
 ctest --test-dir "$build" --output-on-failure --timeout 1800 -j 1
 echo "endoddc: Debian's libtorch: tests passed in $(( $(date +%s) - started )) s"
 
-if [ "${ENDODDC_WORKSPACE_CHECK:-1}" != 0 ]; then
-  bash "$root/scripts/check_workspace.sh"
+[ "${ENDODDC_WORKSPACE_CHECK:-1}" = 0 ] && exit 0
+if [ "${ENDODDC_PYPI_TORCH:-1}" = 0 ]; then
+  exec bash "$root/scripts/check_workspace.sh"
 fi
-
-[ "${ENDODDC_PYPI_TORCH:-1}" = 0 ] && exit 0
 started=$(date +%s)
-pypi_build="${ENDODDC_PYPI_BUILD_DIR:-$root/build-pypi-torch}"
-# shellcheck source=scripts/pypi_torch.sh
-source "$root/scripts/pypi_torch.sh"
-torch_dir="$(endoddc_pypi_torch "$pypi_build/venv")"
-link_flags="$(endoddc_pypi_torch_link_flags)"
-export ROS_HOME="$pypi_build/ros_home"
-mkdir -p "$ROS_HOME"
-cmake -S "$root" -B "$pypi_build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 \
-  -DPython3_EXECUTABLE=/usr/bin/python3 -DTorch_DIR="$torch_dir/share/cmake/Torch" \
-  -DCMAKE_EXE_LINKER_FLAGS="$link_flags" -DCMAKE_SHARED_LINKER_FLAGS="$link_flags" ${ENDODDC_CMAKE_ARGS:-}
-cmake --build "$pypi_build" -j "$jobs" --target all tests
-ctest --test-dir "$pypi_build" --output-on-failure --timeout 1800 -j 1
-echo "endoddc: PyPI's torch==$ENDODDC_TORCH_VERSION: built and tests passed in $(( $(date +%s) - started )) s"
+bash "$root/scripts/check_workspace.sh" --pypi-torch "${ENDODDC_PYPI_BUILD_DIR:-$root/build-pypi-torch}"
+echo "endoddc: PyPI's torch, in a catkin workspace: built, tests passed and installed in $(( $(date +%s) - started )) s"

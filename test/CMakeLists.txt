@@ -36,6 +36,15 @@ function(endoddc_register_test type name)
 endfunction()
 
 
+# A test's own code is glue around the core and libtorch, which keep the build type's -O3: at -O1 a
+# test compiles a third faster (evaluator_test: 33 s against 22 s on 2 cores) and runs as fast, and
+# CI builds every test twice. -O1 and -O3 define the same macros, so the precompiled libtorch header
+# still applies (a Debug build keeps its -O0).
+function(endoddc_use_torch_in_test target)
+  endoddc_use_torch(${target})
+  target_compile_options(${target} PRIVATE $<$<OR:$<CONFIG:Release>,$<CONFIG:RelWithDebInfo>>:-O1>)
+endfunction()
+
 file(GLOB support_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp")
 add_library(endoddc_test_support STATIC ${support_sources})
 target_include_directories(endoddc_test_support PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
@@ -48,7 +57,7 @@ target_link_libraries(endoddc_test_support PUBLIC GTest::gtest)
 target_compile_definitions(endoddc_test_support PUBLIC
   ENDODDC_SHARED_DIR="${ENDODDC_SHARED_DIR}"
   ENDODDC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-endoddc_use_torch(endoddc_test_support)
+endoddc_use_torch_in_test(endoddc_test_support)
 
 file(GLOB_RECURSE test_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp")
 foreach(source IN LISTS test_sources)
@@ -86,7 +95,7 @@ foreach(source IN LISTS test_sources)
   endif()
   # Rendered frames are every floor's test fixture, so the renderer is linked to every test.
   target_link_libraries(${name} PRIVATE ${component} endoddc_core_synthetic endoddc_test_support GTest::gtest_main)
-  endoddc_use_torch(${name})
+  endoddc_use_torch_in_test(${name})
   endoddc_register_test(gtest ${name} "$<TARGET_FILE:${name}>")
   # One intra-op thread: on 2 shared cores OpenMP's spinning workers make small tensors many times
   # slower, and the parity tests are small.
@@ -158,7 +167,7 @@ if(TARGET endoddc_nodelet)
     add_executable(${node} EXCLUDE_FROM_ALL "${CMAKE_CURRENT_SOURCE_DIR}/rostest/${name}_rostest.cpp")
     add_dependencies(tests ${node})
     target_link_libraries(${node} PRIVATE endoddc_ros endoddc_test_support GTest::gtest)
-    endoddc_use_torch(${node})
+    endoddc_use_torch_in_test(${node})
     add_dependencies(${node} endoddc_nodelet)
     add_rostest(${launch} DEPENDENCIES ${node} endoddc_nodelet)
     file(RELATIVE_PATH rostest_name "${PROJECT_SOURCE_DIR}" "${launch}")
