@@ -8,15 +8,18 @@
 #     endoddc/CompletionStats;
 #   - roslaunch endoddc endoddc.launch loads the nodelet and publishes depth and stats for a few
 #     frames of a synthetic bag written by the installed endoddc_synth_bag, as that package sees them.
-#   scripts/check_workspace.sh [--pypi-torch] [WORKSPACE_PARENT]
-#     WORKSPACE_PARENT  holds catkin_ws/ and overlay_ws/ (default: a temporary folder, removed after;
-#                       a given one keeps catkin_ws/build and devel/ for the next run, the install
-#                       space and the overlay are made anew)
+#   scripts/check_workspace.sh [--pypi-torch VENV] [WORKSPACE_PARENT]
+#     WORKSPACE_PARENT  holds catkin_ws/ and overlay_ws/ (default: a temporary folder, removed after
+#                       a pass; a given one keeps catkin_ws/build and devel/ for the next run, the
+#                       install space and the overlay are made anew). Not inside the checkout: its
+#                       src/endoddc links back to the checkout, and roslaunch, which looks for a
+#                       launch file through the whole package folder, would find every one again
+#                       through the link
 #     (default)         Debian's libtorch, tests off: the CPU robot's workspace
-#     --pypi-torch      the GPU robot's workspace: PyPI's torch (scripts/pypi_torch.sh, installed into
-#                       WORKSPACE_PARENT/venv), tests on, and every test run in the workspace's build
-#                       before it is installed; CI's second leg (scripts/run_tests.sh), so the wheel's
-#                       build is built once and both tested and installed
+#     --pypi-torch VENV the GPU robot's workspace: PyPI's torch (scripts/pypi_torch.sh installs it
+#                       into VENV), tests on, and every test run in the workspace's build before it
+#                       is installed; CI's second leg (scripts/run_tests.sh), so the wheel's build
+#                       is built once and both tested and installed
 # catkin_make runs with --use-ninja: Make orders each target's compiles after the libraries it
 # links, which on 2 cores leaves one idle along the core's chain of libraries.
 # Exits non-zero on the first check that fails, with its log.
@@ -81,7 +84,8 @@ fi
 pypi_torch=false
 if [ "${1:-}" = "--pypi-torch" ]; then
   pypi_torch=true
-  shift
+  venv="${2:?check_workspace: --pypi-torch needs the folder of the venv to install torch into}"
+  shift 2
 fi
 parent="${1:-}"
 cleanup=false
@@ -89,8 +93,13 @@ if [ -z "$parent" ]; then
   parent="$(mktemp -d)"
   cleanup=true
 fi
+parent="$(realpath -m "$parent")"
+case "$parent/" in
+  "$(realpath "$root")/"*)
+    echo "check_workspace: $parent is inside the checkout; give a folder outside it (see the usage)" >&2
+    exit 2 ;;
+esac
 mkdir -p "$parent"
-parent="$(cd "$parent" && pwd)"
 ws="$parent/catkin_ws"
 overlay="$parent/overlay_ws"
 jobs="${ENDODDC_JOBS:-$(nproc)}"
@@ -106,7 +115,7 @@ cmake_args=(-DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPy
 if $pypi_torch; then
   # shellcheck source=scripts/pypi_torch.sh
   source "$root/scripts/pypi_torch.sh"
-  torch_dir="$(endoddc_pypi_torch "$parent/venv")"
+  torch_dir="$(endoddc_pypi_torch "$venv")"
   link_flags="$(endoddc_pypi_torch_link_flags)"
   cmake_args+=(-DCATKIN_ENABLE_TESTING=ON "-DTorch_DIR=$torch_dir/share/cmake/Torch"
                "-DCMAKE_EXE_LINKER_FLAGS=$link_flags" "-DCMAKE_SHARED_LINKER_FLAGS=$link_flags")

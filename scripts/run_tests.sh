@@ -4,10 +4,11 @@
 # torch==2.9.1 (a CUDA build: the CUDA code paths compile and link; the *_CUDA tests skip without a
 # device), so neither build can break unseen.
 # The second leg is scripts/check_workspace.sh --pypi-torch: the package built with catkin_make in a
-# fresh catkin workspace against the wheel's libtorch, every test run in that build, then
-# catkin_make install and the checks of the install space; one build is both tested and installed.
-#   scripts/run_tests.sh            build folders: build/ and build-pypi-torch/ (ENDODDC_BUILD_DIR,
-#                                   ENDODDC_PYPI_BUILD_DIR: the workspace, its overlay and the venv);
+# fresh catkin workspace (a temporary folder) against the wheel's libtorch, every test run in that
+# build, then catkin_make install and the checks of the install space; one build is both tested
+# and installed.
+#   scripts/run_tests.sh            build/ (ENDODDC_BUILD_DIR) and the wheel's venv in
+#                                   build-pypi-torch/venv (ENDODDC_PYPI_BUILD_DIR);
 #                                   ENDODDC_PYPI_TORCH=0 checks the workspace with Debian's libtorch
 #                                   instead (tests off: the first leg ran them),
 #                                   ENDODDC_WORKSPACE_CHECK=0 skips the second leg
@@ -44,5 +45,5 @@ if [ "${ENDODDC_PYPI_TORCH:-1}" = 0 ]; then
   exec bash "$root/scripts/check_workspace.sh"
 fi
 started=$(date +%s)
-bash "$root/scripts/check_workspace.sh" --pypi-torch "${ENDODDC_PYPI_BUILD_DIR:-$root/build-pypi-torch}"
+bash "$root/scripts/check_workspace.sh" --pypi-torch "${ENDODDC_PYPI_BUILD_DIR:-$root/build-pypi-torch}/venv"
 echo "endoddc: PyPI's torch, in a catkin workspace: built, tests passed and installed in $(( $(date +%s) - started )) s"

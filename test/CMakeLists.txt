@@ -37,8 +37,8 @@ endfunction()
 
 
 # A test's own code is glue around the core and libtorch, which keep the build type's -O3: at -O1 a
-# test compiles a third faster (evaluator_test: 33 s against 22 s on 2 cores) and runs as fast, and
-# CI builds every test twice. -O1 and -O3 define the same macros, so the precompiled libtorch header
+# test compiles faster (evaluator_test: 22 s against 33 s) and runs as fast, and CI builds every
+# test twice. -O1 and -O3 define the same macros, so the precompiled libtorch header
 # still applies (a Debug build keeps its -O0).
 function(endoddc_use_torch_in_test target)
   endoddc_use_torch(${target})
