@@ -2,7 +2,7 @@
 # The package as a robot team uses it: a fresh catkin workspace with endoddc in src/, catkin_make and
 # catkin_make install; two torchrun ranks of the workspace's endoddc_train, launched as the README
 # does; then, from the install space alone (a clean environment that sources only install/setup.bash):
-#   - rospack find endoddc and lists its nodelet plugin;
+#   - rospack finds endoddc and lists its nodelet plugin;
 #   - a downstream package (test/workspace/endoddc_stats_listener), built in a second workspace on
 #     top of the install space, find_package(catkin REQUIRED COMPONENTS endoddc)s and uses
 #     endoddc/CompletionStats;
@@ -20,8 +20,7 @@
 #                       into VENV), tests on, and every test run in the workspace's build before it
 #                       is installed; CI's second leg (scripts/run_tests.sh), so the wheel's build
 #                       is built once and both tested and installed
-# catkin_make runs with --use-ninja: Make orders each target's compiles after the libraries it
-# links, which on 2 cores leaves one idle along the core's chain of libraries.
+# catkin_make runs with --use-ninja, the generator of scripts/run_tests.sh's first leg.
 # Exits non-zero on the first check that fails, with its log.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -102,7 +101,8 @@ esac
 mkdir -p "$parent"
 ws="$parent/catkin_ws"
 overlay="$parent/overlay_ws"
-jobs="${ENDODDC_JOBS:-$(nproc)}"
+# nproc counts OMP_NUM_THREADS, which scripts/run_tests.sh sets to 1 for the tests.
+jobs="${ENDODDC_JOBS:-$(env -u OMP_NUM_THREADS -u OMP_THREAD_LIMIT nproc)}"
 # shellcheck source=scripts/install_deps.sh
 source "$root/scripts/install_deps.sh"
 endoddc_install_deps
