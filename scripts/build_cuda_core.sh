@@ -10,6 +10,8 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${ENDODDC_CUDA_BUILD_DIR:-$root/build-cuda}"
 mkdir -p "$build"
+# shellcheck source=scripts/build_jobs.sh
+source "$root/scripts/build_jobs.sh"
 
 # shellcheck source=scripts/pypi_torch.sh
 source "$root/scripts/pypi_torch.sh"
@@ -28,5 +30,5 @@ command -v ninja >/dev/null && generator=(-G Ninja)
 cmake -S "$root" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release -DENDODDC_BUILD_ROS=OFF \
   -DTorch_DIR="$cmake_dir" -DCMAKE_EXE_LINKER_FLAGS="$link_flags" -DCMAKE_SHARED_LINKER_FLAGS="$link_flags" \
   "${extra_args[@]}"
-cmake --build "$build" -j "${ENDODDC_JOBS:-$(nproc)}" "$@"
+cmake --build "$build" -j "$(endoddc_build_jobs)" "$@"
 echo "CUDA core built in $build against $torch_dir"

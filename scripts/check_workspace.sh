@@ -101,8 +101,9 @@ esac
 mkdir -p "$parent"
 ws="$parent/catkin_ws"
 overlay="$parent/overlay_ws"
-# nproc counts OMP_NUM_THREADS, which scripts/run_tests.sh sets to 1 for the tests.
-jobs="${ENDODDC_JOBS:-$(env -u OMP_NUM_THREADS -u OMP_THREAD_LIMIT nproc)}"
+# shellcheck source=scripts/build_jobs.sh
+source "$root/scripts/build_jobs.sh"
+jobs="$(endoddc_build_jobs)"
 # shellcheck source=scripts/install_deps.sh
 source "$root/scripts/install_deps.sh"
 endoddc_install_deps

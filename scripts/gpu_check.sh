@@ -29,7 +29,10 @@ if [ -d "$root/.gpu-bundle" ]; then
 fi
 export ENDODDC_TORCH_DIR="${ENDODDC_TORCH_DIR:-$("$python" -c 'import torch, os; print(os.path.dirname(os.path.dirname(torch.utils.cmake_prefix_path)))')}"
 export ENDODDC_CUDA_BUILD_DIR="${ENDODDC_CUDA_BUILD_DIR:-$root/build-cuda}"
-export ENDODDC_JOBS="${ENDODDC_JOBS:-$(nproc)}"
+# shellcheck source=scripts/build_jobs.sh
+source "$root/scripts/build_jobs.sh"
+ENDODDC_JOBS="$(endoddc_build_jobs)"
+export ENDODDC_JOBS
 {
   nvidia-smi || true
   "$python" -c 'import torch; print("torch", torch.__version__, "cuda", torch.version.cuda, "cudnn", torch.backends.cudnn.version()); print(torch.cuda.get_device_name(0))' || true

@@ -27,10 +27,12 @@ if $do_build; then
   # shellcheck source=scripts/install_deps.sh
   source "$root/scripts/install_deps.sh"
   endoddc_install_deps
+  # shellcheck source=scripts/build_jobs.sh
+  source "$root/scripts/build_jobs.sh"
   export PATH="/usr/bin:$PATH"
   cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 \
     -DPython3_EXECUTABLE=/usr/bin/python3 ${ENDODDC_CMAKE_ARGS:-} >/dev/null
-  cmake --build "$build" -j "$(env -u OMP_NUM_THREADS -u OMP_THREAD_LIMIT nproc)" --target endoddc_nodelet endoddc_synth_bag endoddc_evaluate_bag
+  cmake --build "$build" -j "$(endoddc_build_jobs)" --target endoddc_nodelet endoddc_synth_bag endoddc_evaluate_bag
 fi
 # shellcheck source=scripts/build_layout.sh
 source "$root/scripts/build_layout.sh"

@@ -16,7 +16,9 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${ENDODDC_BUILD_DIR:-$root/build}"
-jobs="${ENDODDC_JOBS:-$(nproc)}"
+# shellcheck source=scripts/build_jobs.sh
+source "$root/scripts/build_jobs.sh"
+jobs="$(endoddc_build_jobs)"
 
 # shellcheck source=scripts/install_deps.sh
 source "$root/scripts/install_deps.sh"
