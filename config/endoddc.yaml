@@ -18,7 +18,9 @@ pipeline:
   fine_detail:         # last: where the samples' triangles are small, their linear interpolation
     enabled: true      # (pipeline/fine_detail.h): weight 1 / (1 + (L / (scale x a network pixel))^4),
     scale: 6.0         # L the longest edge of the pixel's triangle
-    beyond_hull: true  # past the samples' hull: toward the nearest sample, L twice the distance to it
+    beyond_hull: true  # past the samples' hull: toward the nearest sample, L twice the distance to it,
+    beyond_hull_scale: 20.0  # with a crossover of its own (the network's extrapolation is the first
+                             # thing to fail on scenes unlike its training data)
   self_check:          # hold out a tenth of the sparse points and compare with nearest fill there
     enabled: true
     holdout_fraction: 0.1

@@ -65,19 +65,32 @@ TEST(FineDetail, DenseSamplesGiveTheirInterpolationSparseOnesLeaveTheNetwork) {
             0.05);
 }
 
-TEST(FineDetail, PastTheHullNearSamplesTakeTheNearestOneAndFarPixelsKeepTheNetwork) {
-  const auto gt = wall_mm();
-  const auto network = rippled(gt);
-  const auto valid = torch::ones_like(gt, torch::kBool);
-  // Dense samples on the right half only: their hull ends near x = 40.
+// Dense samples on the right half only: their hull ends near x = 40, the left half is past it.
+struct HalfCovered {
+  torch::Tensor gt, network, valid, samples;
+  data::TriangulatedFill fill;
+  torch::Tensor outside;  // past the samples' hull
+};
+HalfCovered half_covered() {
+  HalfCovered c;
+  c.gt = wall_mm();
+  c.network = rippled(c.gt);
+  c.valid = torch::ones_like(c.gt, torch::kBool);
   data::Rng rng(9);
-  auto right = data::sample_uniform(gt, kHeight * kWidth / 4, rng);
-  right.slice(2, 0, kWidth / 2).zero_();
-  const auto fill = data::triangulated_fill(right, right > 0);
-  const auto outside = fill.covered.logical_not();
+  c.samples = data::sample_uniform(c.gt, kHeight * kWidth / 4, rng);
+  c.samples.slice(2, 0, kWidth / 2).zero_();
+  c.fill = data::triangulated_fill(c.samples, c.samples > 0);
+  c.outside = c.fill.covered.logical_not();
+  return c;
+}
+
+TEST(FineDetail, PastTheHullNearSamplesTakeTheNearestOneAndFarPixelsKeepTheNetwork) {
+  const auto c = half_covered();
+  const auto& [gt, network, valid, right, fill, outside] = c;
   ASSERT_GT(outside.sum().item<int64_t>(), kHeight * kWidth / 3);
   FineDetailOptions options;
   ASSERT_TRUE(options.beyond_hull);
+  options.beyond_hull_scale = options.scale;  // the crossover of the triangles, on this small plate
   const auto out = blend(network, valid, right, right > 0, options);
   // Within two pixels of the nearest sample (resolution_px <= 4, w >= 0.988) the output is the
   // nearest sample's depth; beyond twice the crossover (w < 0.06) it stays the network's.
@@ -93,6 +106,30 @@ TEST(FineDetail, PastTheHullNearSamplesTakeTheNearestOneAndFarPixelsKeepTheNetwo
   const auto inside_only = blend(network, valid, right, right > 0, hull_only);
   EXPECT_TRUE(torch::equal(inside_only.masked_select(outside), network.masked_select(outside)));
   EXPECT_TRUE(torch::allclose(inside_only.masked_select(fill.covered), out.masked_select(fill.covered)));
+}
+
+TEST(FineDetail, ItsOwnCrossoverPastTheHullCarriesTheBorderSamplesFurtherAndLeavesTheHullAlone) {
+  const auto c = half_covered();
+  const auto& [gt, network, valid, right, fill, outside] = c;
+  FineDetailOptions options;
+  options.beyond_hull_scale = options.scale;
+  FineDetailOptions further = options;
+  further.beyond_hull_scale = 25.0 * options.scale;  // a 300 px crossover on this 80 px wide plate
+  const auto out = blend(network, valid, right, right > 0, options);
+  const auto out_further = blend(network, valid, right, right > 0, further);
+  // Inside the hull the blend is the same, bit for bit.
+  EXPECT_TRUE(torch::equal(out.masked_select(fill.covered), out_further.masked_select(fill.covered)));
+  // Past four times the triangles' crossover (w < 0.004) the network stays; the wide crossover,
+  // at most a third of it away there (w > 0.98), takes the nearest sample.
+  const auto far = outside & (fill.resolution_px > 4.0 * options.scale * kNetworkPixelPx);
+  ASSERT_GT(far.sum().item<int64_t>(), kHeight * 4);
+  ASSERT_LT(fill.resolution_px.masked_select(far).max().item<double>(), further.beyond_hull_scale * kNetworkPixelPx / 3.0);
+  const auto gap = (network - fill.extended).abs().masked_select(far);
+  ASSERT_GT(gap.mean().item<double>(), 1.0);
+  EXPECT_TRUE(((out - network).abs().masked_select(far) <= 0.005 * gap + 1e-4).all().item<bool>());
+  EXPECT_TRUE(((out_further - fill.extended).abs().masked_select(far) <= 0.02 * gap + 1e-4).all().item<bool>());
+  further.beyond_hull_scale = 0.0;
+  EXPECT_THROW(further.validate(), io::ConfigError);
 }
 
 TEST(FineDetail, InvalidPixelsAndUntrustedSamplesChangeNothing) {

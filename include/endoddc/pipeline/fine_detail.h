@@ -13,8 +13,8 @@
 // samples, holes in a stereo match) keep the network's depth. Past the samples' convex hull the
 // target is the nearest sample and L twice the distance to it (`beyond_hull`; on the tuning
 // split a grid of 50000 points short of the frame's border lost 67 % to nearest fill in RMSE on
-// the held-out family instead of 76 %, and no cell fell by more than 0.4 points). On the host
-// (CPU tensors).
+// the held-out family instead of 76 %, and no cell fell by more than 0.4 points), with a
+// crossover of its own (`beyond_hull_scale`). On the host (CPU tensors).
 #pragma once
 
 #include <torch/torch.h>
@@ -32,6 +32,15 @@ struct FineDetailOptions {
   /// Past the samples' convex hull too, toward the nearest sample, with twice the distance to it
   /// as the triangle size (data::TriangulatedFill::resolution_px).
   bool beyond_hull = true;
+  /// The crossover past the hull, in network pixels; > 0. There the network extrapolates with no
+  /// sample on one side, and on scenes unlike its training data that extrapolation fails first:
+  /// on the tuning split a grid of 50000 points, whose field of view leaves a tenth of the frame
+  /// on each side without samples, lost 13 % to nearest fill in RMSE on the held-out family with
+  /// 6 and won 8 % with 20, which cost the familiar scenes' grids up to 17 points and no other
+  /// pattern anything (README "Sensors and densities"). The border samples are carried further
+  /// than a triangle's corners are: a model that is right on unfamiliar scenes before it is best
+  /// on familiar ones.
+  double beyond_hull_scale = 20.0;
 
   /// Throws io::ConfigError naming the field.
   void validate() const;
@@ -42,6 +51,7 @@ void visit(V& v, FineDetailOptions& o) {
   v.field("enabled", o.enabled);
   v.field("scale", o.scale);
   v.field("beyond_hull", o.beyond_hull);
+  v.field("beyond_hull_scale", o.beyond_hull_scale);
 }
 
 /// depth_mm [1,H,W] float (mm, on the camera grid) and valid [1,H,W] bool; sparse_mm [1,H,W]

@@ -18,6 +18,10 @@ void FineDetailOptions::validate() const {
   if (!(scale > 0.0 && std::isfinite(scale))) {
     throw io::ConfigError("pipeline option 'fine_detail.scale' must be positive, got " + std::to_string(scale));
   }
+  if (!(beyond_hull_scale > 0.0 && std::isfinite(beyond_hull_scale))) {
+    throw io::ConfigError("pipeline option 'fine_detail.beyond_hull_scale' must be positive, got " +
+                          std::to_string(beyond_hull_scale));
+  }
 }
 
 torch::Tensor add_fine_detail(const torch::Tensor& depth_mm, const torch::Tensor& valid, const torch::Tensor& sparse_mm,
@@ -25,9 +29,10 @@ torch::Tensor add_fine_detail(const torch::Tensor& depth_mm, const torch::Tensor
                               const FineDetailOptions& options) {
   if (triangulation.samples().sum().item<int64_t>() < 3) return depth_mm;
   const auto linear = triangulation.interpolate(sparse_mm);
-  const double crossover_px = options.scale * network_pixel_px;
   const auto& size = options.beyond_hull ? linear.resolution_px : linear.edge_px;
   const auto& target = options.beyond_hull ? linear.extended : linear.value;
+  const auto crossover_px = torch::full_like(size, options.scale * network_pixel_px)
+                                .masked_fill_(linear.covered.logical_not(), options.beyond_hull_scale * network_pixel_px);
   const auto weight = 1.0 / (1.0 + (size / crossover_px).pow(kBlendPower));
   const auto depth = depth_mm.to(torch::kCPU, torch::kFloat);
   const auto blended = depth + weight * (target - depth);

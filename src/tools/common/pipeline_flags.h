@@ -63,6 +63,9 @@ inline void add_pipeline_flags(CLI::App& app, pipeline::PipelineOptions& options
     app.add_option("--fine-detail-beyond-hull", options.fine_detail.beyond_hull,
                    "fine detail: true | false, blend past the samples' convex hull too, toward the nearest sample "
                    "(pipeline option fine_detail.beyond_hull)");
+    app.add_option("--fine-detail-beyond-hull-scale", options.fine_detail.beyond_hull_scale,
+                   "fine detail: the crossover past the samples' convex hull, in network pixels (pipeline option "
+                   "fine_detail.beyond_hull_scale)");
     auto& interpolation = options.sample_correction.interpolation;
     app.add_option_function<std::string>(
            "--correction-interpolation",
