@@ -12,16 +12,18 @@ namespace {
 // The blend's steepness: a triangle half the crossover size gets w = 0.94, twice it 0.06.
 constexpr double kBlendPower = 4.0;
 
+void require_positive(const char* field, double value) {
+  if (!(value > 0.0 && std::isfinite(value))) {
+    throw io::ConfigError(std::string("pipeline option 'fine_detail.") + field + "' must be positive, got " +
+                          std::to_string(value));
+  }
+}
+
 }  // namespace
 
 void FineDetailOptions::validate() const {
-  if (!(scale > 0.0 && std::isfinite(scale))) {
-    throw io::ConfigError("pipeline option 'fine_detail.scale' must be positive, got " + std::to_string(scale));
-  }
-  if (!(beyond_hull_scale > 0.0 && std::isfinite(beyond_hull_scale))) {
-    throw io::ConfigError("pipeline option 'fine_detail.beyond_hull_scale' must be positive, got " +
-                          std::to_string(beyond_hull_scale));
-  }
+  require_positive("scale", scale);
+  require_positive("beyond_hull_scale", beyond_hull_scale);
 }
 
 torch::Tensor add_fine_detail(const torch::Tensor& depth_mm, const torch::Tensor& valid, const torch::Tensor& sparse_mm,

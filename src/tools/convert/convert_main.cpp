@@ -17,13 +17,17 @@ int main(int argc, char** argv) {
   auto* metadata = app.add_option("--metadata-json", request.metadata_json,
                                   "JSON file with the model options, stored as metadata 'model_options'")
                        ->check(CLI::ExistingFile);
+  auto* model_options = app.add_option("--model-options", request.model_options_of,
+                                       "model preset or YAML (config/model/*.yaml), stored as metadata 'model_options'");
+  model_options->excludes(metadata);
   input->needs(output);
   output->needs(input);
   metadata->needs(input);
+  model_options->needs(input);
   // Mode: inspect.
   auto* inspect = app.add_option("--inspect", request.inspect, "print names, dtypes, shapes and metadata of a file")
                       ->check(CLI::ExistingFile);
-  inspect->excludes(input)->excludes(output)->excludes(metadata);
+  inspect->excludes(input)->excludes(output)->excludes(metadata)->excludes(model_options);
   // Mode: list the parameters of a model configuration.
   bool list_parameters = false;
   std::string preset;

@@ -72,9 +72,15 @@ TensorFile read_tensor_file(const std::string& path) {
 std::string convert_checkpoint(const ConvertRequest& request) {
   if (request.input.empty() || request.output.empty())
     throw ConvertError("converting needs both --input and --output");
+  if (!request.metadata_json.empty() && !request.model_options_of.empty())
+    throw ConvertError("--metadata-json and --model-options both set the model options; give one");
   // Read the options first: a bad options file should fail before the (large) checkpoint is read.
-  const std::string model_options =
-      request.metadata_json.empty() ? std::string() : read_model_options_json(request.metadata_json);
+  std::string model_options, options_source = request.metadata_json;
+  if (!request.metadata_json.empty()) model_options = read_model_options_json(request.metadata_json);
+  if (!request.model_options_of.empty()) {
+    model_options = model::model_options_to_json(model::resolve_model_options(request.model_options_of));
+    options_source = request.model_options_of;
+  }
   const TensorFile file = read_tensor_file(request.input);
   std::map<std::string, std::string> metadata = file.metadata;
   metadata[kSourceMetadataKey] = file_name(request.input);
@@ -86,7 +92,7 @@ std::string convert_checkpoint(const ConvertRequest& request) {
   write_safetensors(request.output, tensors, metadata);
   return "wrote " + std::to_string(tensors.size()) + " tensors (" + std::to_string(byte_count(file)) +
          " bytes) from " + request.input + " to " + request.output +
-         (model_options.empty() ? "" : " with model options from " + request.metadata_json);
+         (model_options.empty() ? "" : " with model options from " + options_source);
 }
 
 std::string describe_tensor_file(const TensorFile& file) {
@@ -111,7 +117,8 @@ int run_convert(const ConvertRequest& request, std::ostream& out, std::ostream& 
   return run_tool(
       kProgram,
       [&] {
-        const bool converting = !request.input.empty() || !request.output.empty() || !request.metadata_json.empty();
+        const bool converting = !request.input.empty() || !request.output.empty() || !request.metadata_json.empty() ||
+                                !request.model_options_of.empty();
         const bool inspecting = !request.inspect.empty();
         const bool listing = !request.list_parameters_of.empty();
         if (int{converting} + int{inspecting} + int{listing} > 1) {

@@ -26,6 +26,9 @@ struct ConvertRequest {
   std::string input;          ///< --input: a torch.save checkpoint (or a safetensors file)
   std::string output;         ///< --output: the safetensors file to write
   std::string metadata_json;  ///< --metadata-json: a JSON object (the ModelOptions) stored as "model_options"
+  /// --model-options: a preset name or model YAML file, resolved and validated as ModelOptions and
+  /// stored as "model_options" (every field); excludes metadata_json
+  std::string model_options_of;
   std::string inspect;        ///< --inspect: a safetensors file (or torch.save checkpoint) to describe
   std::string list_parameters_of;  ///< --list-parameters --preset: a preset name or model YAML file
 };
@@ -40,8 +43,10 @@ io::TensorFile read_tensor_file(const std::string& path);
 
 /// Converts request.input to the safetensors file request.output: the tensors in checkpoint order,
 /// the input's metadata (if safetensors) plus "source" = the input's file name and, when metadata_json
-/// is set, "model_options" = that file's JSON object (compact). Returns a one-line summary.
-/// Throws TensorFileError (unreadable input, failed write) or ConvertError (bad options file).
+/// is set, "model_options" = that file's JSON object (compact); when model_options_of is set, the
+/// ModelOptions it resolves to, as the trainer stores them. Returns a one-line summary.
+/// Throws TensorFileError (unreadable input, failed write), ConvertError (bad options file, both
+/// option sources) or std::invalid_argument / io::ConfigError (a bad preset or model YAML).
 std::string convert_checkpoint(const ConvertRequest& request);
 
 /// The --inspect text: the file, its tensor count and bytes, the metadata (one `key: value` line each,

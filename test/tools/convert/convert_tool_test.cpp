@@ -12,6 +12,7 @@
 #include <torch/serialize.h>
 
 #include "endoddc/io/state_dict.h"
+#include "endoddc/model/model_options_io.h"
 #include "endoddc/model/model_weights.h"
 #include "support/shared_paths.h"
 
@@ -47,6 +48,13 @@ class ConvertToolTest : public ::testing::Test {
     std::ofstream(path(name), std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
     return path(name);
   }
+  // Converts the reference-layout checkpoint to weights.safetensors; the test adds the options.
+  ConvertRequest conversion() const {
+    ConvertRequest request;
+    request.input = write_checkpoint("ckpt.pt");
+    request.output = path("weights.safetensors");
+    return request;
+  }
   int run(const ConvertRequest& request) {
     out_.str("");
     err_.str("");
@@ -59,9 +67,7 @@ class ConvertToolTest : public ::testing::Test {
 };
 
 TEST_F(ConvertToolTest, ConvertsACheckpointWithModelOptions) {
-  ConvertRequest request;
-  request.input = write_checkpoint("ckpt.pt");
-  request.output = path("weights.safetensors");
+  ConvertRequest request = conversion();
   request.metadata_json = write_text("options.json", "{\n  \"preset\": \"paper\",\n  \"gru_iters\": 5\n}\n");
   ASSERT_EQ(run(request), 0) << err_.str();
   EXPECT_NE(out_.str().find("wrote 2 tensors"), std::string::npos) << out_.str();
@@ -76,10 +82,29 @@ TEST_F(ConvertToolTest, ConvertsACheckpointWithModelOptions) {
   EXPECT_EQ(file.metadata.size(), 2u);
 }
 
+// A model YAML is resolved as the trainer resolves it (preset, then overrides) and stored whole,
+// so a stored schedule is the file's, not a hand-written copy of every field.
+TEST_F(ConvertToolTest, StoresTheModelOptionsAModelYamlResolvesTo) {
+  ConvertRequest request = conversion();
+  request.model_options_of = write_text("model.yaml", "preset: tiny\ngru_iters: 3\ndiffusion:\n  sampling_steps: 1\n");
+  ASSERT_EQ(run(request), 0) << err_.str();
+  EXPECT_NE(out_.str().find("with model options from " + request.model_options_of), std::string::npos) << out_.str();
+  const TensorFile file = read_safetensors(request.output);
+  const auto stored = model::model_options_from_string(file.metadata.at(kModelOptionsMetadataKey));
+  auto expected = model::preset("tiny");
+  expected.gru_iters = 3;
+  expected.diffusion.sampling_steps = 1;
+  EXPECT_EQ(file.metadata.at(kModelOptionsMetadataKey), model::model_options_to_json(expected));
+  EXPECT_EQ(stored.gru_iters, 3);
+  EXPECT_EQ(stored.diffusion.sampling_steps, 1);
+
+  request.metadata_json = write_text("options.json", "{\"preset\": \"tiny\"}");
+  EXPECT_EQ(run(request), 1);
+  EXPECT_NE(err_.str().find("give one"), std::string::npos) << err_.str();
+}
+
 TEST_F(ConvertToolTest, ConvertsWithoutModelOptions) {
-  ConvertRequest request;
-  request.input = write_checkpoint("ckpt.pt");
-  request.output = path("weights.safetensors");
+  ConvertRequest request = conversion();
   ASSERT_EQ(run(request), 0) << err_.str();
   const TensorFile file = read_safetensors(request.output);
   EXPECT_EQ(file.metadata, (std::map<std::string, std::string>{{"source", "ckpt.pt"}}));
