@@ -27,6 +27,7 @@ loss:                   # SeqL1 + SeqL2 + 10 SeqGradL1 + 10 Noise
   l2: 1
   grad: 10
   noise: 10
+  deployed: 0           # L1 + L2 of the depth the pipeline publishes (train/deployed_depth.h); 0 = off
   max_depth_mm: 100
   gamma: 0.9            # weight of iteration k of N: gamma^(N-1-k)
 checkpoint_every_steps: 100

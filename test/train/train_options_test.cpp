@@ -58,6 +58,7 @@ loss:
   l2: 3
   grad: 4
   noise: 5
+  deployed: 0.5
   max_depth_mm: 250
   gamma: 0.8
 checkpoint_every_steps: 10
@@ -113,6 +114,7 @@ void expect_every_key(const TrainOptions& o) {
   EXPECT_EQ(o.loss.weights.l2, 3.0);
   EXPECT_EQ(o.loss.weights.grad, 4.0);
   EXPECT_EQ(o.loss.weights.noise, 5.0);
+  EXPECT_EQ(o.loss.weights.deployed, 0.5);
   EXPECT_EQ(o.loss.max_depth_mm, 250.0);
   EXPECT_EQ(o.loss.gamma, 0.8);
   EXPECT_EQ(o.checkpoint_every_steps, 10);
@@ -150,6 +152,7 @@ TEST(TrainOptions, DefaultsAreTheReferenceTrainingScript) {
   EXPECT_EQ(o.loss.weights.l2, 1.0);
   EXPECT_EQ(o.loss.weights.grad, 10.0);
   EXPECT_EQ(o.loss.weights.noise, 10.0);
+  EXPECT_EQ(o.loss.weights.deployed, 0.0);  // the reference has no loss on the published depth
   EXPECT_EQ(o.loss.max_depth_mm, 100.0);
   EXPECT_EQ(o.loss.gamma, 0.9);
   EXPECT_EQ(o.data.points, 500);
@@ -173,6 +176,7 @@ TEST(TrainOptions, UnknownKeysAreErrorsNamingTheKey) {
   EXPECT_NE(nested.find("test.yaml"), std::string::npos) << nested;
   EXPECT_NE(nested.find("'optimizer.learning_rate' is not a known option"), std::string::npos) << nested;
   EXPECT_NE(error_of("loss: {l3: 1}").find("'loss.l3'"), std::string::npos);
+  EXPECT_NE(error_of("loss: {deployed: -1}").find("loss.deployed"), std::string::npos) << error_of("loss: {deployed: -1}");
 }
 
 TEST(TrainOptions, WrongTypesAndBadEnumsNameTheKey) {

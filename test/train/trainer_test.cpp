@@ -73,6 +73,30 @@ std::map<std::string, torch::Tensor> tensors_of(const std::string& path) {
   return {file.tensors.begin(), file.tensors.end()};
 }
 
+// loss.deployed adds the loss on the depth the pipeline publishes to the reference's terms and
+// changes nothing else: the same first step (same seed, data and forward) with and without it.
+TEST(Trainer, TheDeployedDepthLossJoinsTheTotalOnlyWhenWeighted) {
+  auto first_step = [](double weight, const std::string& name) {
+    TempDir dir(name);
+    auto options = tiny_options(dir.path.string());
+    options.max_steps = 1;
+    options.data.val_frames = 0;
+    options.loss.weights.deployed = weight;
+    StepRecord record;
+    auto hooks = quiet_hooks();
+    hooks.on_step = [&](const StepRecord& r) { record = r; };
+    Trainer(options, /*resume=*/false, {}, hooks).run();
+    return record;
+  };
+  const auto reference = first_step(0.0, "deployed_off");
+  const auto weighted = first_step(3.0, "deployed_on");
+  EXPECT_EQ(reference.deployed, 0.0);
+  EXPECT_GT(weighted.deployed, 0.0);
+  EXPECT_DOUBLE_EQ(weighted.l1, reference.l1);
+  EXPECT_DOUBLE_EQ(weighted.noise, reference.noise);
+  EXPECT_NEAR(weighted.total, reference.total + weighted.deployed, 1e-4 * weighted.total);
+}
+
 TEST(Trainer, ShortRunWritesLogsCheckpointsValidationAndWeights) {
   TempDir dir("short");
   const auto options = tiny_options(dir.path.string());
@@ -96,7 +120,7 @@ TEST(Trainer, ShortRunWritesLogsCheckpointsValidationAndWeights) {
 
   const auto log = lines_of(dir / "train_log.csv");
   ASSERT_EQ(log.size(), 7u);
-  EXPECT_EQ(log[0], "step,epoch,lr,l1,l2,grad,noise,total,skipped,images_per_s,elapsed_s");
+  EXPECT_EQ(log[0], "step,epoch,lr,l1,l2,grad,noise,deployed,total,skipped,images_per_s,elapsed_s");
   EXPECT_EQ(log[6].rfind("6,2,", 0), 0u) << log[6];
   EXPECT_EQ(lines_of(dir / "val_log.csv").size(), 3u);
   EXPECT_TRUE(fs::exists(dir / "val/epoch_001/summary.json"));

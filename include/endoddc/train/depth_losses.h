@@ -51,12 +51,16 @@ struct LossWeights {
   double l2 = 1.0;
   double grad = 10.0;
   double noise = 10.0;
+  /// L1 + L2 of the last prediction after the pipeline's sample correction and fine detail
+  /// (train/deployed_depth.h), the depth the pipeline publishes; 0 (the reference) = not computed.
+  double deployed = 0.0;
 };
 
 /// The terms as the reference logs and optimises them: each field is `weight · raw / batch_size`,
 /// and `total = l1 + l2 + grad + noise` is what backward() is called on. All are 0-dim tensors.
 struct LossTerms {
   torch::Tensor l1, l2, grad, noise, total;
+  torch::Tensor deployed;  ///< undefined unless LossWeights::deployed > 0 (added by the trainer)
 };
 
 /// Weights the raw losses and divides every term by `batch_size` (> 0), as the reference trainer

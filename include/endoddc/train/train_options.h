@@ -132,6 +132,7 @@ void visit(V& v, LossWeights& o) {
   v.field("l2", o.l2);
   v.field("grad", o.grad);
   v.field("noise", o.noise);
+  v.field("deployed", o.deployed);
 }
 
 template <typename V>
@@ -169,7 +170,7 @@ void visit(V& v, ScheduleOptions& o) {
   v.field("gamma", o.gamma);
 }
 
-/// The weights sit beside the clamps in one `loss` mapping: {l1, l2, grad, noise, max_depth_mm, gamma}.
+/// The weights sit beside the clamps in one `loss` mapping: {l1, l2, grad, noise, deployed, max_depth_mm, gamma}.
 template <typename V>
 void visit(V& v, LossOptions& o) {
   visit(v, o.weights);

@@ -35,7 +35,7 @@ struct StepRecord {
   int64_t step = 0;  ///< 1-based, over the whole run
   int64_t epoch = 0;
   double lr = 0.0;
-  double l1 = 0.0, l2 = 0.0, grad = 0.0, noise = 0.0, total = 0.0;  ///< weighted, / batch size
+  double l1 = 0.0, l2 = 0.0, grad = 0.0, noise = 0.0, deployed = 0.0, total = 0.0;  ///< weighted, / batch size
   bool skipped = false;          ///< non-finite: no update
   double images_per_s = 0.0;     ///< this step, all ranks
   double elapsed_s = 0.0;        ///< since the run (or its resumption) started

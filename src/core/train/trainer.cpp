@@ -28,6 +28,7 @@
 #include "endoddc/pipeline/device.h"
 #include "endoddc/pipeline/precision.h"
 #include "endoddc/train/checkpoint.h"
+#include "endoddc/train/deployed_depth.h"
 #include "endoddc/train/depth_losses.h"
 #include "endoddc/train/lr_schedule.h"
 
@@ -307,7 +308,7 @@ void Trainer::Impl::prepare(bool resume) {
     const bool fresh = !resumed || !fs::exists(log_path);
     log.open(log_path, fresh ? std::ios::trunc : std::ios::app);
     if (!log) throw TrainingError("cannot write " + log_path.string());
-    if (fresh) log << "step,epoch,lr,l1,l2,grad,noise,total,skipped,images_per_s,elapsed_s\n";
+    if (fresh) log << "step,epoch,lr,l1,l2,grad,noise,deployed,total,skipped,images_per_s,elapsed_s\n";
   }
 }
 
@@ -360,7 +361,7 @@ StepRecord Trainer::Impl::step(const data::DepthBatch& batch, int64_t epoch, int
     return tensors;
   };
   const auto depth_mm = in_gt_dtype(out.depth_mm);
-  const auto terms = combine_losses(
+  auto terms = combine_losses(
       seq_l1_loss(depth_mm, gt, loss.max_depth_mm, loss.gamma), seq_l2_loss(depth_mm, gt, loss.max_depth_mm, loss.gamma),
       seq_grad_l1_loss(in_gt_dtype(out.depth_grad), gt, loss.max_depth_mm, loss.gamma, log_depth,
                        model::kGruDownsampleRate),
@@ -368,6 +369,12 @@ StepRecord Trainer::Impl::step(const data::DepthBatch& batch, int64_t epoch, int
           ? noise_loss(out.noise_predicted.to(gt.scalar_type()), out.noise_target.to(gt.scalar_type()))
           : torch::Tensor(),
       loss.weights, options.batch_size);
+  if (loss.weights.deployed > 0.0) {
+    // The depth the pipeline would publish from the last prediction (train/deployed_depth.h).
+    terms.deployed = deployed_depth_loss(depth_mm.back(), sparse, gt, loss.max_depth_mm) * loss.weights.deployed /
+                     static_cast<double>(options.batch_size);
+    terms.total = terms.total + terms.deployed;
+  }
   auto total = hooks.loss_override ? hooks.loss_override(record.step, terms.total) : terms.total;
 
   optimizer->zero_grad();
@@ -397,6 +404,7 @@ StepRecord Trainer::Impl::step(const data::DepthBatch& batch, int64_t epoch, int
   record.l2 = value(terms.l2);
   record.grad = value(terms.grad);
   record.noise = value(terms.noise);
+  record.deployed = value(terms.deployed);
   record.total = value(total);
   ++state.progress.step;
   ++state.progress.step_in_epoch;
@@ -494,7 +502,7 @@ TrainResult Trainer::run() {
       if (record.skipped) ++result.skipped_steps;
       if (s.rank0()) {
         s.log << record.step << "," << record.epoch << "," << record.lr << "," << record.l1 << "," << record.l2 << ","
-              << record.grad << "," << record.noise << "," << record.total << "," << (record.skipped ? 1 : 0) << ","
+              << record.grad << "," << record.noise << "," << record.deployed << "," << record.total << "," << (record.skipped ? 1 : 0) << ","
               << record.images_per_s << "," << record.elapsed_s << "\n";
         s.log.flush();
         if (s.hooks.progress_bar) {

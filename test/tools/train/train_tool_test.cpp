@@ -57,10 +57,10 @@ TEST(TrainTool, PlotsTheLogsAsPngs) {
   fs::create_directories(dir);
   {
     std::ofstream log(dir / "train_log.csv");
-    log << "step,epoch,lr,l1,l2,grad,noise,total,skipped,images_per_s,elapsed_s\n";
+    log << "step,epoch,lr,l1,l2,grad,noise,deployed,total,skipped,images_per_s,elapsed_s\n";
     for (int step = 1; step <= 20; ++step) {
       const double t = 10.0 / step;
-      log << step << ",1,0.0005," << t << "," << t * t << "," << 0.5 * t << "," << 0.1 << "," << 2 * t + t * t
+      log << step << ",1,0.0005," << t << "," << t * t << "," << 0.5 * t << "," << 0.1 << ",0," << 2 * t + t * t
           << ",0,1.5," << step << "\n";
     }
   }
