@@ -57,20 +57,21 @@ struct LossWeights {
 };
 
 /// The terms as the reference logs and optimises them: each field is `weight · raw / batch_size`,
-/// and `total = l1 + l2 + grad + noise` is what backward() is called on. All are 0-dim tensors.
+/// and `total = l1 + l2 + grad + noise + deployed` is what backward() is called on (deployed is 0
+/// in the reference recipe). All are 0-dim tensors.
 struct LossTerms {
-  torch::Tensor l1, l2, grad, noise, total;
-  torch::Tensor deployed;  ///< undefined unless LossWeights::deployed > 0 (added by the trainer)
+  torch::Tensor l1, l2, grad, noise, deployed, total;
 };
 
 /// Weights the raw losses and divides every term by `batch_size` (> 0), as the reference trainer
 /// does after summing (NETWORK.md §11.4). The Seq losses are sums over samples, so they become
 /// batch means; the noise loss is already a mean, so its effective weight is `noise / batch_size`
 /// (NETWORK.md §9.4-9). `batch_size` is the configured per-process batch size.
-/// A raw term may be undefined (not computed, e.g. no diffusion pass): it then counts as 0.
-/// Defined terms must be 0-dim or one-element tensors.
+/// A raw term may be undefined (not computed, e.g. no diffusion pass, or `raw_deployed` with its
+/// weight 0): it then counts as 0. Defined terms must be 0-dim or one-element tensors.
 LossTerms combine_losses(const torch::Tensor& raw_l1, const torch::Tensor& raw_l2,
                          const torch::Tensor& raw_grad, const torch::Tensor& raw_noise,
-                         const LossWeights& weights, int64_t batch_size);
+                         const LossWeights& weights, int64_t batch_size,
+                         const torch::Tensor& raw_deployed = torch::Tensor());
 
 }  // namespace endoddc::train

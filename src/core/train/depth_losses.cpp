@@ -138,10 +138,10 @@ torch::Tensor noise_loss(const torch::Tensor& predicted, const torch::Tensor& ta
 
 LossTerms combine_losses(const torch::Tensor& raw_l1, const torch::Tensor& raw_l2,
                          const torch::Tensor& raw_grad, const torch::Tensor& raw_noise,
-                         const LossWeights& weights, int64_t batch_size) {
+                         const LossWeights& weights, int64_t batch_size, const torch::Tensor& raw_deployed) {
   TORCH_CHECK(batch_size > 0, "combine_losses: batch_size must be > 0, got ", batch_size);
   const torch::Tensor* any = nullptr;
-  for (const auto* raw : {&raw_l1, &raw_l2, &raw_grad, &raw_noise}) {
+  for (const auto* raw : {&raw_l1, &raw_l2, &raw_grad, &raw_noise, &raw_deployed}) {
     if (!raw->defined()) continue;
     TORCH_CHECK(raw->numel() == 1, "combine_losses: a loss term must hold one value, got shape ",
                 raw->sizes());
@@ -159,7 +159,8 @@ LossTerms combine_losses(const torch::Tensor& raw_l1, const torch::Tensor& raw_l
   terms.l2 = term(raw_l2, weights.l2);
   terms.grad = term(raw_grad, weights.grad);
   terms.noise = term(raw_noise, weights.noise);
-  terms.total = terms.l1 + terms.l2 + terms.grad + terms.noise;
+  terms.deployed = term(raw_deployed, weights.deployed);
+  terms.total = terms.l1 + terms.l2 + terms.grad + terms.noise + terms.deployed;
   return terms;
 }
 

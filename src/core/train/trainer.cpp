@@ -361,20 +361,18 @@ StepRecord Trainer::Impl::step(const data::DepthBatch& batch, int64_t epoch, int
     return tensors;
   };
   const auto depth_mm = in_gt_dtype(out.depth_mm);
-  auto terms = combine_losses(
+  const auto terms = combine_losses(
       seq_l1_loss(depth_mm, gt, loss.max_depth_mm, loss.gamma), seq_l2_loss(depth_mm, gt, loss.max_depth_mm, loss.gamma),
       seq_grad_l1_loss(in_gt_dtype(out.depth_grad), gt, loss.max_depth_mm, loss.gamma, log_depth,
                        model::kGruDownsampleRate),
       out.noise_predicted.defined()
           ? noise_loss(out.noise_predicted.to(gt.scalar_type()), out.noise_target.to(gt.scalar_type()))
           : torch::Tensor(),
-      loss.weights, options.batch_size);
-  if (loss.weights.deployed > 0.0) {
-    // The depth the pipeline would publish from the last prediction (train/deployed_depth.h).
-    terms.deployed = deployed_depth_loss(depth_mm.back(), sparse, gt, loss.max_depth_mm) * loss.weights.deployed /
-                     static_cast<double>(options.batch_size);
-    terms.total = terms.total + terms.deployed;
-  }
+      loss.weights, options.batch_size,
+      // The depth the pipeline would publish from the last prediction (train/deployed_depth.h),
+      // computed only when it is weighted: it triangulates every sample's points.
+      loss.weights.deployed > 0.0 ? deployed_depth_loss(depth_mm.back(), sparse, gt, loss.max_depth_mm)
+                                  : torch::Tensor());
   auto total = hooks.loss_override ? hooks.loss_override(record.step, terms.total) : terms.total;
 
   optimizer->zero_grad();
@@ -502,8 +500,8 @@ TrainResult Trainer::run() {
       if (record.skipped) ++result.skipped_steps;
       if (s.rank0()) {
         s.log << record.step << "," << record.epoch << "," << record.lr << "," << record.l1 << "," << record.l2 << ","
-              << record.grad << "," << record.noise << "," << record.deployed << "," << record.total << "," << (record.skipped ? 1 : 0) << ","
-              << record.images_per_s << "," << record.elapsed_s << "\n";
+              << record.grad << "," << record.noise << "," << record.deployed << "," << record.total << ","
+              << (record.skipped ? 1 : 0) << "," << record.images_per_s << "," << record.elapsed_s << "\n";
         s.log.flush();
         if (s.hooks.progress_bar) {
           const double done = static_cast<double>(progress.step - first_step);
