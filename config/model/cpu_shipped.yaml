@@ -1,8 +1,8 @@
 # The shipped file's stored options (models/endoddc_cpu.safetensors): config/model/cpu_prefill.yaml's
-# network, the one stage 6 was trained with, run with three ConvGRU iterations (the same update block
-# once more, no new parameters) and one trailing DDIM step instead of two and two; chosen on the
-# tuning split (README "Sensors and densities"). Stored with the weights by
-#   endoddc_convert --input runs/shipped_rgb_dropout/model_last.safetensors \
+# network, the one stages 6 and 7 were trained with, run with three ConvGRU iterations (the same
+# update block once more, no new parameters) and one trailing DDIM step instead of two and two;
+# chosen on the tuning split (README "Sensors and densities"). Stored with the weights by
+#   endoddc_convert --input runs/shipped_relight_deployed_fewer_flat/model_last.safetensors \
 #                   --output models/endoddc_cpu.safetensors --model-options config/model/cpu_shipped.yaml
 preset: tiny
 input_height: 128

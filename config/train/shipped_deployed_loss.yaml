@@ -1,8 +1,10 @@
 # shipped_rgb_dropout_more.yaml (3 more epochs from the sixth stage, seed 49, the lower rate) with
 # the loss on the depth the pipeline publishes (loss.deployed, train/deployed_depth.h): the last
 # prediction after the sample correction and the fine detail, beside the network's own losses.
-# Starts from the shipped file (the sixth stage's weights).
+# Starts from the sixth stage's weights.
 #   endoddc_train --config config/train/shipped_deployed_loss.yaml
+# (init_weights is the sixth stage's model as it was before the seventh replaced it:
+# git show cf850f4:models/endoddc_cpu.safetensors.)
 data:
   format: synthetic
   points: 500

@@ -1,8 +1,9 @@
-# The sixth and last stage of the shipped default model (models/endoddc_cpu.safetensors): the fifth
+# The sixth stage of the shipped default model (models/endoddc_cpu.safetensors): the fifth
 # stage (shipped_prefill_more.yaml) fine-tuned 3 epochs on more varied scenes (300 scenes of 5 frames
 # per epoch instead of 60 of 25), every sample across the sensor range, a decaying rate, and 30 % of
 # the samples with their RGB flattened to its mean colour (data.rgb_dropout), so that the network
-# completes them from the depth alone; its model_last.safetensors is the shipped file.
+# completes them from the depth alone; the seventh stage (shipped_relight_deployed_fewer_flat.yaml)
+# continues from its model_last.safetensors.
 #   endoddc_train --config config/train/shipped_rgb_dropout.yaml --out runs/shipped_rgb_dropout
 data:
   format: synthetic

@@ -38,6 +38,7 @@ data:
   seed: 7
   workers: 2
   rgb_dropout: 0.25
+  relight: 0.75
 model: tiny
 init_weights: /weights/imagenet.safetensors
 init_prefix: backbone.
@@ -94,6 +95,7 @@ void expect_every_key(const TrainOptions& o) {
   EXPECT_EQ(o.data.val_frames, 3);
   EXPECT_EQ(o.data.frames_per_scene, 4);
   EXPECT_EQ(o.data.rgb_dropout, 0.25);
+  EXPECT_EQ(o.data.relight, 0.75);
   EXPECT_EQ(o.data.seed, 7u);
   EXPECT_EQ(o.data.workers, 2);
   EXPECT_EQ(o.model, "tiny");
@@ -210,6 +212,8 @@ TEST(TrainOptions, InvalidValuesNameTheKey) {
       {"data: {rgb_dropout: 1.5}", "'data.rgb_dropout'"},
       {"data: {rgb_dropout: -0.1}", "'data.rgb_dropout'"},
       {"data: {rgb_dropout: .nan}", "'data.rgb_dropout'"},
+      {"data: {relight: 1.01}", "'data.relight'"},
+      {"data: {relight: -1}", "'data.relight'"},
       {"data: {workers: -1}", "'data.workers'"},
       {"data: {format: c3vd}", "'data.dir'"},
       {"data: {format: h5, dir: /d}", "'data.split'"},
@@ -250,7 +254,7 @@ TEST(TrainOptions, TheShippedModelsSensorStageDrawsSensorsOverTheDocumentedRange
   EXPECT_GT(options.data.sensors.noise_probability, 0.0);
 }
 
-TEST(TrainOptions, EveryConfigOfTheRepositoryParsesAndTheShippedLastStageHasDepthOnlySamples) {
+TEST(TrainOptions, EveryConfigOfTheRepositoryParsesAndTheShippedLastStageHasDepthOnlyAndRelitSamples) {
   int64_t configs = 0;
   for (const auto& entry : std::filesystem::directory_iterator(test::source_dir() + "/config/train")) {
     if (entry.path().extension() != ".yaml") continue;
@@ -258,8 +262,11 @@ TEST(TrainOptions, EveryConfigOfTheRepositoryParsesAndTheShippedLastStageHasDept
     EXPECT_NO_THROW(load_train_options(entry.path().string()).validate()) << entry.path();
   }
   EXPECT_GE(configs, 8);
-  const auto last = load_train_options(test::source_dir() + "/config/train/shipped_rgb_dropout.yaml");
+  const auto last =
+      load_train_options(test::source_dir() + "/config/train/shipped_relight_deployed_fewer_flat.yaml");
   EXPECT_GT(last.data.rgb_dropout, 0.0);
+  EXPECT_GT(last.data.relight, 0.0);
+  EXPECT_GT(last.loss.weights.deployed, 0.0);
   EXPECT_LT(last.data.frames_per_scene, 25);
   EXPECT_TRUE(last.data.sensor_range);
 }

@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "endoddc/data/depth_sample.h"
+#include "endoddc/data/relighting.h"
 #include "endoddc/data/sensor_range.h"
 #include "endoddc/data/sparse_sampling.h"
 #include "endoddc/data/transforms.h"
@@ -25,6 +26,10 @@ struct SampleProcessing {
   /// is drawn (the stereo pattern reads the texture first): a sample the network must complete from
   /// the depth alone, so it cannot lean on shading and texture it may never see again. In [0, 1].
   double rgb_dropout = 0.0;
+  /// Probability that a sample's RGB is relit (data/relighting.h: exposure, gamma, channel gains, a
+  /// smooth gain field) after its sparse depth is drawn and before the dropout: photometry beyond
+  /// the renderer's ranges, on the same geometry and samples. In [0, 1].
+  double relight = 0.0;
   /// Seed of all the randomness (the reference seeds 43 for testing).
   uint64_t seed = 43;
 

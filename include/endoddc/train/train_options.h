@@ -49,6 +49,10 @@ struct TrainDataOptions {
   /// Training only: the probability that a sample's RGB is flattened to its mean colour
   /// (data::SampleProcessing::rgb_dropout). 0 = the reference's training.
   double rgb_dropout = 0.0;
+  /// Training only: the probability that a sample's RGB is relit (data::SampleProcessing::relight:
+  /// exposure, gamma, tissue colour and a smooth gain field beyond the renderer's ranges). 0 = the
+  /// reference's training.
+  double relight = 0.0;
 };
 
 /// AdamW over all parameters, no parameter groups (NETWORK.md §11.5).
@@ -153,6 +157,7 @@ void visit(V& v, TrainDataOptions& o) {
   v.field("randomize", o.randomize);
   v.field("augment", o.augment);
   v.field("rgb_dropout", o.rgb_dropout);
+  v.field("relight", o.relight);
 }
 
 template <typename V>

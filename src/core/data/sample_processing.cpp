@@ -3,8 +3,10 @@
 namespace endoddc::data {
 
 namespace {
-// Its own stream, so switching the dropout on leaves every other draw of the sample as it was.
+// Streams of their own, so switching the relighting or the dropout on leaves every other draw of
+// the sample as it was.
 constexpr uint64_t kRgbDropoutStream = 0x72676264726f70ULL;
+constexpr uint64_t kRelightStream = 0x72656c69676874ULL;
 }  // namespace
 
 DepthSample SampleProcessing::apply(DepthSample raw, uint64_t index, uint64_t epoch) const {
@@ -17,6 +19,10 @@ DepthSample SampleProcessing::apply(DepthSample raw, uint64_t index, uint64_t ep
     s.sparse_depth_mm = simulate_sparse_depth(s, sensor, rng);
   } else {
     s.sparse_depth_mm = sparse ? simulate_sparse_depth(s, *sparse, rng) : torch::zeros_like(s.gt_depth_mm);
+  }
+  if (relight > 0.0) {
+    Rng light_rng(mix_seed(sample_seed, kRelightStream));
+    if (light_rng.bernoulli(relight)) s.rgb = data::relight(s.rgb, draw_relighting(light_rng));
   }
   if (rgb_dropout > 0.0 && Rng(mix_seed(sample_seed, kRgbDropoutStream)).bernoulli(rgb_dropout))
     s.rgb = s.rgb.mean({1, 2}, /*keepdim=*/true).expand_as(s.rgb).contiguous();

@@ -82,6 +82,8 @@ void TrainOptions::validate() const {
   require(data.workers >= 0, "data.workers", "must be >= 0", data.workers);
   require(std::isfinite(data.rgb_dropout) && data.rgb_dropout >= 0.0 && data.rgb_dropout <= 1.0, "data.rgb_dropout",
           "must be in [0, 1]", data.rgb_dropout);
+  require(std::isfinite(data.relight) && data.relight >= 0.0 && data.relight <= 1.0, "data.relight", "must be in [0, 1]",
+          data.relight);
   const std::string size_rule = "must be a multiple of " + std::to_string(model::kInputMultiple) + " of at least " +
                                 std::to_string(model::kMinInputSide);
   for (const auto& [key, side] : {std::pair<const char*, int64_t>{"data.height", data.height},

@@ -87,7 +87,10 @@ data::SampleProcessing processing_for(const TrainDataOptions& d, bool training) 
   sparse.uniform_count = d.points;
   p.sparse = sparse;
   if (training && d.sensor_range) p.sensor_range = d.sensors;
-  if (training) p.rgb_dropout = d.rgb_dropout;
+  if (training) {
+    p.rgb_dropout = d.rgb_dropout;
+    p.relight = d.relight;
+  }
   p.seed = training ? d.seed : data::mix_seed(d.seed, kValidationScenes);
   return p;
 }

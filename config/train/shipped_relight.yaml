@@ -1,0 +1,48 @@
+# shipped_rgb_dropout_more.yaml (3 more epochs from the sixth stage, seed 49, the lower rate) with
+# half the samples relit (data.relight, data/relighting.h: exposure, gamma, tissue colour and a smooth
+# gain field beyond the renderer's ranges). Starts from the sixth stage's weights.
+#   endoddc_train --config config/train/shipped_relight.yaml
+# (init_weights is the sixth stage's model as it was before the seventh replaced it:
+# git show cf850f4:models/endoddc_cpu.safetensors.)
+data:
+  format: synthetic
+  points: 500
+  sensor_range: true
+  sensors:
+    min_points: 30
+    max_points: 60000
+    uniform_weight: 0.4
+    grid_weight: 0.2
+    spots_weight: 0.2
+    stereo_weight: 0.2
+    noise_probability: 0.5
+    max_noise_sigma_mm: 0.2
+    max_noise_relative: 0.01
+    max_outlier_fraction: 0.01
+  frames: 1500
+  frames_per_scene: 5
+  val_frames: 20
+  seed: 49
+  workers: 0
+  height: 128
+  width: 160
+  randomize: true
+  augment: true
+  rgb_dropout: 0.3
+  relight: 0.5
+model: config/model/cpu_prefill.yaml
+init_weights: models/endoddc_cpu.safetensors
+optimizer:
+  lr: 6.0e-5
+  weight_decay: 0.01
+schedule:
+  warmup_epochs: 0
+  milestones: [1, 2]
+  gamma: 0.4
+epochs: 3
+batch_size: 2
+checkpoint_every_steps: 250
+keep_checkpoints: 2
+seed: 49
+threads: 1
+out_dir: runs/shipped_relight
