@@ -3,7 +3,7 @@
 # prediction after the sample correction and the fine detail, beside the network's own losses.
 # Starts from the sixth stage's weights.
 #   endoddc_train --config config/train/shipped_deployed_loss.yaml
-# (init_weights is the sixth stage's model as it was before the seventh replaced it:
+# (init_weights is the sixth stage's output; the same weights are in the file it was shipped as:
 # git show cf850f4:models/endoddc_cpu.safetensors.)
 data:
   format: synthetic
@@ -31,7 +31,7 @@ data:
   augment: true
   rgb_dropout: 0.3
 model: config/model/cpu_prefill.yaml
-init_weights: models/endoddc_cpu.safetensors
+init_weights: runs/shipped_rgb_dropout/model_last.safetensors
 optimizer:
   lr: 6.0e-5
   weight_decay: 0.01

@@ -2,7 +2,7 @@
 # shipped_deployed_loss.yaml): the familiar scenes' gain of that loss, with relit samples so that
 # what it learns from the image does not hang on the renderer's photometry.
 #   endoddc_train --config config/train/shipped_relight_deployed.yaml
-# (init_weights is the sixth stage's model as it was before the seventh replaced it:
+# (init_weights is the sixth stage's output; the same weights are in the file it was shipped as:
 # git show cf850f4:models/endoddc_cpu.safetensors.)
 data:
   format: synthetic
@@ -31,7 +31,7 @@ data:
   rgb_dropout: 0.3
   relight: 0.5
 model: config/model/cpu_prefill.yaml
-init_weights: models/endoddc_cpu.safetensors
+init_weights: runs/shipped_rgb_dropout/model_last.safetensors
 optimizer:
   lr: 6.0e-5
   weight_decay: 0.01

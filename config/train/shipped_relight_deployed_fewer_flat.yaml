@@ -7,7 +7,7 @@
 # the renderer's light). Chosen on the tuning split (README "Sensors and densities", rows 8); its
 # model_last.safetensors, with config/model/cpu_shipped.yaml's options, is the shipped file.
 #   endoddc_train --config config/train/shipped_relight_deployed_fewer_flat.yaml
-# (init_weights is the sixth stage's model as it was before this stage replaced it:
+# (init_weights is the sixth stage's output; the same weights are in the file it was shipped as:
 # git show cf850f4:models/endoddc_cpu.safetensors.)
 data:
   format: synthetic
@@ -36,7 +36,7 @@ data:
   rgb_dropout: 0.15
   relight: 0.5
 model: config/model/cpu_prefill.yaml
-init_weights: models/endoddc_cpu.safetensors
+init_weights: runs/shipped_rgb_dropout/model_last.safetensors
 optimizer:
   lr: 6.0e-5
   weight_decay: 0.01

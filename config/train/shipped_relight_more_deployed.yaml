@@ -1,6 +1,6 @@
 # shipped_relight_deployed.yaml with four in five samples relit (data.relight: 0.8).
 #   endoddc_train --config config/train/shipped_relight_more_deployed.yaml
-# (init_weights is the sixth stage's model as it was before the seventh replaced it:
+# (init_weights is the sixth stage's output; the same weights are in the file it was shipped as:
 # git show cf850f4:models/endoddc_cpu.safetensors.)
 data:
   format: synthetic
@@ -29,7 +29,7 @@ data:
   rgb_dropout: 0.3
   relight: 0.8
 model: config/model/cpu_prefill.yaml
-init_weights: models/endoddc_cpu.safetensors
+init_weights: runs/shipped_rgb_dropout/model_last.safetensors
 optimizer:
   lr: 6.0e-5
   weight_decay: 0.01
