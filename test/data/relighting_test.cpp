@@ -1,5 +1,8 @@
 #include "endoddc/data/relighting.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "endoddc/data/sample_processing.h"

@@ -25,6 +25,8 @@ class Rng {
   double uniform();
   /// Uniform in [lo, hi).
   double uniform(double lo, double hi);
+  /// Log-uniform in [lo, hi], 0 < lo <= hi; lo == hi returns lo without drawing.
+  double log_uniform(double lo, double hi);
   /// Standard normal (Box-Muller, one value per call).
   double normal();
   /// True with probability p.

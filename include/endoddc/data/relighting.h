@@ -32,8 +32,8 @@ struct Relighting {
   double centre_y = 0.0;
 };
 
-/// Draws from fixed ranges chosen to reach beyond the renderer's own (documented in the README's
-/// Training section): exposure log-uniform in [0.5, 2], gamma log-uniform in [0.7, 1.4], each
+/// Draws from fixed ranges chosen to reach beyond the renderer's own (README "Sensors and
+/// densities", "Relit samples"): exposure log-uniform in [0.5, 2], gamma log-uniform in [0.7, 1.4], each
 /// channel in [0.85, 1.15], tilts in [-0.5, 0.5], curvature in [-0.5, 0.2], centre in [-0.7, 0.7]^2.
 Relighting draw_relighting(Rng& rng);
 

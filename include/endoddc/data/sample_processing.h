@@ -7,7 +7,6 @@
 #include <optional>
 
 #include "endoddc/data/depth_sample.h"
-#include "endoddc/data/relighting.h"
 #include "endoddc/data/sensor_range.h"
 #include "endoddc/data/sparse_sampling.h"
 #include "endoddc/data/transforms.h"

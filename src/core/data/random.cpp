@@ -1,5 +1,6 @@
 #include "endoddc/data/random.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace endoddc::data {
@@ -43,6 +44,12 @@ uint64_t Rng::next_u64() {
 double Rng::uniform() { return static_cast<double>(next_u64() >> 11) * 0x1.0p-53; }
 
 double Rng::uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
+
+double Rng::log_uniform(double lo, double hi) {
+  if (lo == hi) return lo;
+  // Clamped: exp(log(x)) may differ from x in the last bit.
+  return std::clamp(std::exp(uniform(std::log(lo), std::log(hi))), lo, hi);
+}
 
 double Rng::normal() {
   // 1 - uniform() lies in (0, 1], so the logarithm is finite.

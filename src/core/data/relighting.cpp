@@ -1,17 +1,11 @@
 #include "endoddc/data/relighting.h"
 
-#include <cmath>
-
 namespace endoddc::data {
-
-namespace {
-double log_uniform(Rng& rng, double lo, double hi) { return std::exp(rng.uniform(std::log(lo), std::log(hi))); }
-}  // namespace
 
 Relighting draw_relighting(Rng& rng) {
   Relighting light;
-  light.exposure = log_uniform(rng, 0.5, 2.0);
-  light.gamma = log_uniform(rng, 0.7, 1.4);
+  light.exposure = rng.log_uniform(0.5, 2.0);
+  light.gamma = rng.log_uniform(0.7, 1.4);
   for (auto& c : light.channel) c = rng.uniform(0.85, 1.15);
   light.tilt_x = rng.uniform(-0.5, 0.5);
   light.tilt_y = rng.uniform(-0.5, 0.5);

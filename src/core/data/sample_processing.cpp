@@ -1,5 +1,7 @@
 #include "endoddc/data/sample_processing.h"
 
+#include "endoddc/data/relighting.h"
+
 namespace endoddc::data {
 
 namespace {

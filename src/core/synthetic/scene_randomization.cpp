@@ -31,11 +31,7 @@ void require(bool ok, const std::string& what) {
 
 double uniform(Rng& rng, const ValueRange& r) { return r.min == r.max ? r.min : rng.uniform(r.min, r.max); }
 
-double log_uniform(Rng& rng, const ValueRange& r) {
-  if (r.min == r.max) return r.min;
-  // Clamped: exp(log(x)) may differ from x in the last bit.
-  return std::clamp(std::exp(rng.uniform(std::log(r.min), std::log(r.max))), r.min, r.max);
-}
+double log_uniform(Rng& rng, const ValueRange& r) { return rng.log_uniform(r.min, r.max); }
 
 template <typename T>
 T pick(Rng& rng, const std::vector<T>& list) {
