@@ -66,6 +66,44 @@ TEST(DeployedDepth, SamplesReturnTheirMeasurementAndTheGradientReachesThePixelsB
   EXPECT_TRUE(torch::isfinite(depth.grad()).all().item<bool>());
 }
 
+// In units of the nearest fill's error a frame's loss does not depend on its scale in mm: the same
+// scene half as far (every depth halved) costs the same, where in mm its L1 halves and its L2 falls
+// to a quarter. A frame of dense samples, whose baseline error is small, counts as much as one of
+// sparse samples.
+TEST(DeployedDepth, RelativeToTheNearestFillTheLossIsTheSameAtEveryScale) {
+  const auto gt = tilted_wall();
+  const auto sparse = samples_of(gt);
+  torch::manual_seed(5);
+  const auto depth = gt + torch::randn(gt.sizes());
+  constexpr double kTinyFloorMm = 1e-6;
+  const auto relative = deployed_depth_loss(depth, sparse, gt, kMaxDepthMm, kTinyFloorMm).item<double>();
+  const auto relative_half = deployed_depth_loss(0.5 * depth, 0.5 * sparse, 0.5 * gt, kMaxDepthMm, kTinyFloorMm).item<double>();
+  EXPECT_NEAR(relative_half, relative, 1e-3 * relative);
+  // Still a loss: twice the network's error costs more.
+  const auto worse = deployed_depth_loss(gt + 2.0 * (depth - gt), sparse, gt, kMaxDepthMm, kTinyFloorMm).item<double>();
+  EXPECT_GT(worse, 1.5 * relative);
+  const auto absolute = deployed_depth_loss(depth, sparse, gt, kMaxDepthMm).item<double>();
+  const auto absolute_half = deployed_depth_loss(0.5 * depth, 0.5 * sparse, 0.5 * gt, kMaxDepthMm).item<double>();
+  EXPECT_LT(absolute_half, 0.6 * absolute);
+}
+
+// A floor above every error divides each frame's L1 by it and its L2 by its square, so the loss is
+// the mm one's parts over the floor: the floor keeps a frame whose baseline is (nearly) exact from
+// weighing without bound. A negative floor is an error.
+TEST(DeployedDepth, TheRelativeFloorBoundsTheWeightOfANearlyExactBaseline) {
+  const auto gt = tilted_wall();
+  const auto sparse = samples_of(gt);
+  torch::manual_seed(6);
+  const auto depth = gt + torch::randn(gt.sizes());
+  const std::vector<torch::Tensor> deployed{deployed_depth(depth, sparse)};
+  const auto l1 = seq_l1_loss(deployed, gt, kMaxDepthMm, 1.0).item<double>();
+  const auto l2 = seq_l2_loss(deployed, gt, kMaxDepthMm, 1.0).item<double>();
+  constexpr double kFloorMm = 1000.0;
+  EXPECT_NEAR(deployed_depth_loss(depth, sparse, gt, kMaxDepthMm, kFloorMm).item<double>(),
+              l1 / kFloorMm + l2 / (kFloorMm * kFloorMm), 1e-4 * l1 / kFloorMm);
+  EXPECT_THROW(deployed_depth_loss(depth, sparse, gt, kMaxDepthMm, -1.0), c10::Error);
+}
+
 TEST(DeployedDepth, WithoutSamplesTheDepthIsTheNetworksAndShapesAreChecked) {
   const auto gt = tilted_wall();
   const auto depth = gt + 1.0;

@@ -62,6 +62,8 @@ loss:
   deployed: 0.5
   max_depth_mm: 250
   gamma: 0.8
+  deployed_relative: true
+  deployed_floor_mm: 0.25
 checkpoint_every_steps: 10
 keep_checkpoints: 4
 max_consecutive_nonfinite: 9
@@ -119,6 +121,8 @@ void expect_every_key(const TrainOptions& o) {
   EXPECT_EQ(o.loss.weights.deployed, 0.5);
   EXPECT_EQ(o.loss.max_depth_mm, 250.0);
   EXPECT_EQ(o.loss.gamma, 0.8);
+  EXPECT_TRUE(o.loss.deployed_relative);
+  EXPECT_EQ(o.loss.deployed_floor_mm, 0.25);
   EXPECT_EQ(o.checkpoint_every_steps, 10);
   EXPECT_EQ(o.keep_checkpoints, 4);
   EXPECT_EQ(o.max_consecutive_nonfinite, 9);
@@ -155,6 +159,7 @@ TEST(TrainOptions, DefaultsAreTheReferenceTrainingScript) {
   EXPECT_EQ(o.loss.weights.grad, 10.0);
   EXPECT_EQ(o.loss.weights.noise, 10.0);
   EXPECT_EQ(o.loss.weights.deployed, 0.0);  // the reference has no loss on the published depth
+  EXPECT_FALSE(o.loss.deployed_relative);
   EXPECT_EQ(o.loss.max_depth_mm, 100.0);
   EXPECT_EQ(o.loss.gamma, 0.9);
   EXPECT_EQ(o.data.points, 500);
@@ -179,6 +184,8 @@ TEST(TrainOptions, UnknownKeysAreErrorsNamingTheKey) {
   EXPECT_NE(nested.find("'optimizer.learning_rate' is not a known option"), std::string::npos) << nested;
   EXPECT_NE(error_of("loss: {l3: 1}").find("'loss.l3'"), std::string::npos);
   EXPECT_NE(error_of("loss: {deployed: -1}").find("loss.deployed"), std::string::npos) << error_of("loss: {deployed: -1}");
+  EXPECT_NE(error_of("loss: {deployed_floor_mm: 0}").find("loss.deployed_floor_mm"), std::string::npos)
+      << error_of("loss: {deployed_floor_mm: 0}");
 }
 
 TEST(TrainOptions, WrongTypesAndBadEnumsNameTheKey) {

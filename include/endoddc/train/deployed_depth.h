@@ -27,8 +27,13 @@ torch::Tensor deployed_depth(const torch::Tensor& depth_mm, const torch::Tensor&
 
 /// L1 + L2 (masked means per sample, summed over the batch, as seq_l1_loss / seq_l2_loss with one
 /// prediction) of deployed_depth(depth_mm, sparse_mm) against gt_mm [B,1,H,W]; 0-dim, on gt_mm's
-/// device.
+/// device. With `relative_floor_mm` > 0 every frame's L1 is divided by the nearest fill's
+/// (data::nearest_fill of its samples, on the same pixels), floored at `relative_floor_mm`, and its
+/// L2 by the nearest fill's, floored at its square: each frame then counts by its gain over the
+/// baseline, as the evaluation counts it, instead of by its error in mm, which a frame of 50
+/// samples has ten times of one with 50000. 0 = in mm.
 torch::Tensor deployed_depth_loss(const torch::Tensor& depth_mm, const torch::Tensor& sparse_mm,
-                                  const torch::Tensor& gt_mm, double max_depth_mm);
+                                  const torch::Tensor& gt_mm, double max_depth_mm,
+                                  double relative_floor_mm = 0.0);
 
 }  // namespace endoddc::train

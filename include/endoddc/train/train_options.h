@@ -76,6 +76,13 @@ struct LossOptions {
   LossWeights weights;        ///< l1 1, l2 1, grad 10, noise 10
   double max_depth_mm = 100;  ///< GT and predictions are clamped to [0, max_depth_mm]
   double gamma = 0.9;         ///< sequence weighting: iteration k of N weighs gamma^(N-1-k)
+  /// The deployed term (weights.deployed) in units of the nearest fill's error on the same frame
+  /// (train/deployed_depth.h, deployed_depth_loss): what the acceptance measures, a gain over the
+  /// baseline per frame. false = in mm, every frame weighed by its own error (sparse frames lead).
+  bool deployed_relative = false;
+  /// With deployed_relative, the nearest fill's error is taken as at least this (mm; its square for
+  /// the L2 part): below the training sensors' depth noise a smaller baseline error is no target.
+  double deployed_floor_mm = 0.5;
 };
 
 struct TrainOptions {
@@ -181,6 +188,8 @@ void visit(V& v, LossOptions& o) {
   visit(v, o.weights);
   v.field("max_depth_mm", o.max_depth_mm);
   v.field("gamma", o.gamma);
+  v.field("deployed_relative", o.deployed_relative);
+  v.field("deployed_floor_mm", o.deployed_floor_mm);
 }
 
 template <typename V>

@@ -1,8 +1,11 @@
 #include "endoddc/train/deployed_depth.h"
 
+#include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "endoddc/common/depth_constants.h"
+#include "endoddc/data/baselines.h"
 #include "endoddc/data/triangulated_fill.h"
 #include "endoddc/train/depth_losses.h"
 
@@ -37,10 +40,27 @@ torch::Tensor deployed_depth(const torch::Tensor& depth_mm, const torch::Tensor&
 }
 
 torch::Tensor deployed_depth_loss(const torch::Tensor& depth_mm, const torch::Tensor& sparse_mm,
-                                  const torch::Tensor& gt_mm, double max_depth_mm) {
-  const std::vector<torch::Tensor> deployed{deployed_depth(depth_mm, sparse_mm).to(gt_mm.device(), gt_mm.scalar_type())};
+                                  const torch::Tensor& gt_mm, double max_depth_mm, double relative_floor_mm) {
+  TORCH_CHECK(std::isfinite(relative_floor_mm) && relative_floor_mm >= 0.0,
+              "deployed_depth_loss: relative_floor_mm must be >= 0, got ", relative_floor_mm);
+  const auto deployed = deployed_depth(depth_mm, sparse_mm).to(gt_mm.device(), gt_mm.scalar_type());
   // One prediction: the sequence weighting (gamma) does not enter.
-  return seq_l1_loss(deployed, gt_mm, max_depth_mm, /*gamma=*/1.0) + seq_l2_loss(deployed, gt_mm, max_depth_mm, 1.0);
+  if (relative_floor_mm == 0.0) {
+    return seq_l1_loss({deployed}, gt_mm, max_depth_mm, /*gamma=*/1.0) + seq_l2_loss({deployed}, gt_mm, max_depth_mm, 1.0);
+  }
+  torch::Tensor loss = torch::zeros({}, gt_mm.options());
+  for (int64_t b = 0; b < depth_mm.size(0); ++b) {
+    const auto gt = gt_mm.narrow(0, b, 1);
+    const std::vector<torch::Tensor> frame{deployed.narrow(0, b, 1)};
+    // The baseline is a constant of the frame: only the network's depth is differentiated.
+    const std::vector<torch::Tensor> baseline{
+        data::nearest_fill(sparse_mm[b].detach()).unsqueeze(0).to(gt_mm.device(), gt_mm.scalar_type())};
+    const double l1_scale = std::max(seq_l1_loss(baseline, gt, max_depth_mm, 1.0).item<double>(), relative_floor_mm);
+    const double l2_scale = std::max(seq_l2_loss(baseline, gt, max_depth_mm, 1.0).item<double>(),
+                                     relative_floor_mm * relative_floor_mm);
+    loss = loss + seq_l1_loss(frame, gt, max_depth_mm, 1.0) / l1_scale + seq_l2_loss(frame, gt, max_depth_mm, 1.0) / l2_scale;
+  }
+  return loss;
 }
 
 }  // namespace endoddc::train

@@ -124,6 +124,7 @@ void TrainOptions::validate() const {
   require_finite_at_least(loss.weights.noise, 0.0, "loss.noise");
   require_finite_at_least(loss.weights.deployed, 0.0, "loss.deployed");
   require_finite_above(loss.max_depth_mm, 0.0, "loss.max_depth_mm");
+  require_finite_above(loss.deployed_floor_mm, 0.0, "loss.deployed_floor_mm");
   require(std::isfinite(loss.gamma) && loss.gamma > 0.0 && loss.gamma <= 1.0, "loss.gamma", "must be in (0, 1]",
           loss.gamma);
 

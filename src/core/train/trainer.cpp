@@ -374,7 +374,8 @@ StepRecord Trainer::Impl::step(const data::DepthBatch& batch, int64_t epoch, int
       loss.weights, options.batch_size,
       // The depth the pipeline would publish from the last prediction (train/deployed_depth.h),
       // computed only when it is weighted: it triangulates every sample's points.
-      loss.weights.deployed > 0.0 ? deployed_depth_loss(depth_mm.back(), sparse, gt, loss.max_depth_mm)
+      loss.weights.deployed > 0.0 ? deployed_depth_loss(depth_mm.back(), sparse, gt, loss.max_depth_mm,
+                                                        loss.deployed_relative ? loss.deployed_floor_mm : 0.0)
                                   : torch::Tensor());
   auto total = hooks.loss_override ? hooks.loss_override(record.step, terms.total) : terms.total;
 

@@ -1,0 +1,51 @@
+# Stage 7 (shipped_relight_deployed_fewer_flat.yaml) trained 3 more epochs on other scenes (seed 50)
+# with the loss on the published depth in units of the nearest fill's error on the same frame
+# (loss.deployed_relative, train/deployed_depth.h): every frame counts by its gain over the
+# baseline, as the evaluation counts it, instead of by its error in mm. A tuning row (README
+# "Sensors and densities"); init_weights is stage 7's output.
+data:
+  format: synthetic
+  points: 500
+  sensor_range: true
+  sensors:
+    min_points: 30
+    max_points: 60000
+    uniform_weight: 0.4
+    grid_weight: 0.2
+    spots_weight: 0.2
+    stereo_weight: 0.2
+    noise_probability: 0.5
+    max_noise_sigma_mm: 0.2
+    max_noise_relative: 0.01
+    max_outlier_fraction: 0.01
+  frames: 1500
+  frames_per_scene: 5
+  val_frames: 20
+  seed: 50
+  workers: 0
+  height: 128
+  width: 160
+  randomize: true
+  augment: true
+  rgb_dropout: 0.15
+  relight: 0.5
+model: config/model/cpu_prefill.yaml
+init_weights: runs/shipped_relight_deployed_fewer_flat/model_last.safetensors
+optimizer:
+  lr: 6.0e-5
+  weight_decay: 0.01
+schedule:
+  warmup_epochs: 0
+  milestones: [1, 2]
+  gamma: 0.4
+epochs: 3
+batch_size: 2
+checkpoint_every_steps: 250
+keep_checkpoints: 2
+seed: 50
+threads: 1
+loss:
+  deployed: 16.0
+  deployed_relative: true
+  deployed_floor_mm: 0.5
+out_dir: runs/stage7_relative
