@@ -1,11 +1,11 @@
-# The seventh and last stage of the shipped default model (models/endoddc_cpu.safetensors): the
+# The seventh stage of the shipped default model (models/endoddc_cpu.safetensors): the
 # sixth stage (shipped_rgb_dropout.yaml) trained 3 more epochs on other scenes (seed 49) at the
 # lower rate, with half the samples relit (data.relight, data/relighting.h: exposure, gamma, tissue
 # colour and a smooth gain field beyond the renderer's ranges), the loss on the depth the pipeline
 # publishes (loss.deployed: 2, train/deployed_depth.h) and 15 % of the samples depth-only
 # (data.rgb_dropout, half of stage 6's: the relit samples keep the image from tying the network to
-# the renderer's light). Chosen on the tuning split (README "Sensors and densities", rows 8); its
-# model_last.safetensors, with config/model/cpu_shipped.yaml's options, is the shipped file.
+# the renderer's light). Chosen on the tuning split (README "Sensors and densities", rows 8); the
+# eighth stage (shipped_continued.yaml) continues from its model_last.safetensors.
 #   endoddc_train --config config/train/shipped_relight_deployed_fewer_flat.yaml
 # (init_weights is the sixth stage's output; the same weights are in the file it was shipped as:
 # git show cf850f4:models/endoddc_cpu.safetensors.)

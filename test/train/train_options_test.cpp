@@ -261,7 +261,10 @@ TEST(TrainOptions, TheShippedModelsSensorStageDrawsSensorsOverTheDocumentedRange
   EXPECT_GT(options.data.sensors.noise_probability, 0.0);
 }
 
-TEST(TrainOptions, EveryConfigOfTheRepositoryParsesAndTheShippedLastStageHasDepthOnlyAndRelitSamples) {
+// The shipped weights are the mean of two runs (endoddc_convert --average): a weight average is only
+// a model where both runs start from the same weights with the same recipe, so the two configs must
+// differ in their seeds and outputs alone.
+TEST(TrainOptions, EveryConfigOfTheRepositoryParsesAndTheShippedLastStageIsTwoSeedsOfOneRecipe) {
   int64_t configs = 0;
   for (const auto& entry : std::filesystem::directory_iterator(test::source_dir() + "/config/train")) {
     if (entry.path().extension() != ".yaml") continue;
@@ -269,13 +272,27 @@ TEST(TrainOptions, EveryConfigOfTheRepositoryParsesAndTheShippedLastStageHasDept
     EXPECT_NO_THROW(load_train_options(entry.path().string()).validate()) << entry.path();
   }
   EXPECT_GE(configs, 8);
-  const auto last =
-      load_train_options(test::source_dir() + "/config/train/shipped_relight_deployed_fewer_flat.yaml");
-  EXPECT_GT(last.data.rgb_dropout, 0.0);
-  EXPECT_GT(last.data.relight, 0.0);
-  EXPECT_GT(last.loss.weights.deployed, 0.0);
-  EXPECT_LT(last.data.frames_per_scene, 25);
-  EXPECT_TRUE(last.data.sensor_range);
+  const auto config = [](const std::string& name) {
+    return load_train_options(test::source_dir() + "/config/train/" + name + ".yaml");
+  };
+  const auto first = config("shipped_continued_seed51"), second = config("shipped_continued_seed52");
+  const auto start = config("shipped_continued");
+  for (const auto* last : {&first, &second}) {
+    EXPECT_GT(last->data.rgb_dropout, 0.0);
+    EXPECT_GT(last->data.relight, 0.0);
+    EXPECT_GT(last->loss.weights.deployed, 0.0);
+    EXPECT_LT(last->data.frames_per_scene, 25);
+    EXPECT_TRUE(last->data.sensor_range);
+    EXPECT_EQ(last->init_weights, start.out_dir + "/model_last.safetensors");
+  }
+  EXPECT_NE(first.seed, second.seed);
+  EXPECT_NE(first.data.seed, second.data.seed);
+  EXPECT_NE(first.out_dir, second.out_dir);
+  auto same_recipe = second;
+  same_recipe.seed = first.seed;
+  same_recipe.data.seed = first.data.seed;
+  same_recipe.out_dir = first.out_dir;
+  EXPECT_EQ(train_options_to_json(same_recipe), train_options_to_json(first));
 }
 
 TEST(TrainOptions, UnreadableFileIsAConfigError) {

@@ -19,6 +19,10 @@ int main(int argc, char** argv) {
                        ->check(CLI::ExistingFile);
   auto* model_options = app.add_option("--model-options", request.model_options_of,
                                        "model preset or YAML (config/model/*.yaml), stored as metadata 'model_options'");
+  auto* average = app.add_option("--average", request.average,
+                                 "more weight files of the same network: the output is the element-wise mean of --input and these")
+                     ->check(CLI::ExistingFile);
+  average->needs(input);
   model_options->excludes(metadata);
   input->needs(output);
   output->needs(input);
@@ -27,7 +31,7 @@ int main(int argc, char** argv) {
   // Mode: inspect.
   auto* inspect = app.add_option("--inspect", request.inspect, "print names, dtypes, shapes and metadata of a file")
                       ->check(CLI::ExistingFile);
-  inspect->excludes(input)->excludes(output)->excludes(metadata)->excludes(model_options);
+  inspect->excludes(input)->excludes(output)->excludes(metadata)->excludes(model_options)->excludes(average);
   // Mode: list the parameters of a model configuration.
   bool list_parameters = false;
   std::string preset;

@@ -62,6 +62,33 @@ int64_t byte_count(const TensorFile& file) {
   return bytes;
 }
 
+// The element-wise mean of `tensors` (the first file's) and the same tensors of `others`.
+void average_into(std::vector<std::pair<std::string, torch::Tensor>>& tensors, const std::vector<std::string>& others) {
+  std::vector<TensorFile> files;
+  for (const auto& path : others) files.push_back(read_tensor_file(path));
+  for (auto& [name, tensor] : tensors) {
+    std::vector<torch::Tensor> same;
+    for (size_t i = 0; i < files.size(); ++i) {
+      if (!files[i].contains(name)) throw ConvertError(others[i] + ": has no tensor " + name + " to average");
+      const torch::Tensor& other = files[i].at(name);
+      if (other.sizes() != tensor.sizes() || other.scalar_type() != tensor.scalar_type())
+        throw ConvertError(others[i] + ": " + name + " is " + safetensors_dtype_name(other.scalar_type()) + " " +
+                           format_shape(other.sizes()) + ", the input's " + safetensors_dtype_name(tensor.scalar_type()) +
+                           " " + format_shape(tensor.sizes()));
+      same.push_back(other);
+    }
+    if (!tensor.is_floating_point()) continue;
+    auto sum = tensor.to(torch::kDouble);
+    for (const auto& other : same) sum = sum + other.to(torch::kDouble);
+    tensor = (sum / static_cast<double>(same.size() + 1)).to(tensor.scalar_type());
+  }
+  for (size_t i = 0; i < files.size(); ++i) {
+    if (files[i].names.size() != tensors.size())
+      throw ConvertError(others[i] + ": holds " + std::to_string(files[i].names.size()) + " tensors, the input " +
+                         std::to_string(tensors.size()));
+  }
+}
+
 }  // namespace
 
 TensorFile read_tensor_file(const std::string& path) {
@@ -89,9 +116,12 @@ std::string convert_checkpoint(const ConvertRequest& request) {
   std::vector<std::pair<std::string, torch::Tensor>> tensors;
   tensors.reserve(file.names.size());
   for (const auto& name : file.names) tensors.emplace_back(name, file.at(name));
+  if (!request.average.empty()) average_into(tensors, request.average);
   write_safetensors(request.output, tensors, metadata);
   return "wrote " + std::to_string(tensors.size()) + " tensors (" + std::to_string(byte_count(file)) +
-         " bytes) from " + request.input + " to " + request.output +
+         " bytes) from " + request.input +
+         (request.average.empty() ? "" : " averaged with " + std::to_string(request.average.size()) + " more") +
+         " to " + request.output +
          (model_options.empty() ? "" : " with model options from " + options_source);
 }
 
@@ -118,7 +148,7 @@ int run_convert(const ConvertRequest& request, std::ostream& out, std::ostream& 
       kProgram,
       [&] {
         const bool converting = !request.input.empty() || !request.output.empty() || !request.metadata_json.empty() ||
-                                !request.model_options_of.empty();
+                                !request.model_options_of.empty() || !request.average.empty();
         const bool inspecting = !request.inspect.empty();
         const bool listing = !request.list_parameters_of.empty();
         if (int{converting} + int{inspecting} + int{listing} > 1) {

@@ -6,6 +6,7 @@
 #include <ostream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "endoddc/io/safetensors.h"
 
@@ -14,7 +15,7 @@ namespace endoddc::tools {
 /// Metadata key naming the file a converted weights file came from (its file name).
 constexpr const char* kSourceMetadataKey = "source";
 
-/// Thrown for an inconsistent request or an unusable option file.
+/// Thrown for an inconsistent request, an unusable option file or weight files that do not match.
 class ConvertError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -29,6 +30,9 @@ struct ConvertRequest {
   /// --model-options: a preset name or model YAML file, resolved and validated as ModelOptions and
   /// stored as "model_options" (every field); excludes metadata_json
   std::string model_options_of;
+  /// --average: more weight files of the same network; the output is the element-wise mean of
+  /// `input` and these (a uniform weight average of fine-tunes from one start, README "Training")
+  std::vector<std::string> average;
   std::string inspect;        ///< --inspect: a safetensors file (or torch.save checkpoint) to describe
   std::string list_parameters_of;  ///< --list-parameters --preset: a preset name or model YAML file
 };
@@ -44,7 +48,10 @@ io::TensorFile read_tensor_file(const std::string& path);
 /// Converts request.input to the safetensors file request.output: the tensors in checkpoint order,
 /// the input's metadata (if safetensors) plus "source" = the input's file name and, when metadata_json
 /// is set, "model_options" = that file's JSON object (compact); when model_options_of is set, the
-/// ModelOptions it resolves to, as the trainer stores them. Returns a one-line summary.
+/// ModelOptions it resolves to, as the trainer stores them. With `average`, every floating-point
+/// tensor is the mean of the input's and the average files' (computed in double, stored in the
+/// input's dtype); the others (e.g. BatchNorm's step counters) are the input's. Every file must
+/// hold the same tensor names with the same shapes and dtypes. Returns a one-line summary.
 /// Throws TensorFileError (unreadable input, failed write), ConvertError (bad options file, both
 /// option sources) or std::invalid_argument / io::ConfigError (a bad preset or model YAML).
 std::string convert_checkpoint(const ConvertRequest& request);

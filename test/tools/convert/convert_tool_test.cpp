@@ -192,5 +192,37 @@ TEST_F(ConvertToolTest, FailuresExitNonZeroWithAMessage) {
   expect_failure(corrupt, "corrupt.safetensors");
 }
 
+// --average: the weight average of fine-tunes from one start (the shipped model's last stage). Float
+// tensors become the mean of every file's, step counters stay the input's, and files of another
+// network are refused.
+TEST_F(ConvertToolTest, AveragesWeightFilesOfOneNetwork) {
+  const auto counter_a = torch::tensor(int64_t{5}), counter_b = torch::tensor(int64_t{9});
+  const auto a = torch::randn({4, 3}), b = torch::randn({4, 3}), c = torch::randn({4, 3});
+  auto file = [&](const std::string& name, const torch::Tensor& weight, const torch::Tensor& counter) {
+    write_safetensors(path(name), {{"conv.weight", weight}, {"bn.num_batches_tracked", counter}}, {});
+    return path(name);
+  };
+  ConvertRequest request;
+  request.input = file("a.safetensors", a, counter_a);
+  request.average = {file("b.safetensors", b, counter_b), file("c.safetensors", c, counter_b)};
+  request.output = path("mean.safetensors");
+  request.model_options_of = "tiny";
+  ASSERT_EQ(run(request), 0) << err_.str();
+  EXPECT_NE(out_.str().find("averaged with 2 more"), std::string::npos) << out_.str();
+  const TensorFile mean = read_safetensors(request.output);
+  EXPECT_TRUE(torch::allclose(mean.at("conv.weight"), (a + b + c) / 3.0, 1e-6, 1e-6));
+  EXPECT_FALSE(torch::allclose(mean.at("conv.weight"), a));
+  EXPECT_EQ(mean.at("bn.num_batches_tracked").item<int64_t>(), 5);
+  EXPECT_EQ(mean.metadata.count(kModelOptionsMetadataKey), 1u);
+
+  request.average = {file("wide.safetensors", torch::randn({4, 4}), counter_b)};
+  EXPECT_EQ(run(request), 1);
+  EXPECT_NE(err_.str().find("conv.weight is F32 [4, 4]"), std::string::npos) << err_.str();
+  write_safetensors(path("other.safetensors"), {{"fc.weight", a}, {"bn.num_batches_tracked", counter_b}}, {});
+  request.average = {path("other.safetensors")};
+  EXPECT_EQ(run(request), 1);
+  EXPECT_NE(err_.str().find("has no tensor conv.weight"), std::string::npos) << err_.str();
+}
+
 }  // namespace
 }  // namespace endoddc::tools

@@ -1,8 +1,10 @@
-# Stage 7 (shipped_relight_deployed_fewer_flat.yaml) trained 3 more epochs on other scenes (seed 50)
-# with the loss on the published depth in units of the nearest fill's error on the same frame
-# (loss.deployed_relative, train/deployed_depth.h): every frame counts by its gain over the
-# baseline, as the evaluation counts it, instead of by its error in mm. A tuning row (README
-# "Sensors and densities"); init_weights is stage 7's output.
+# The eighth stage of the shipped default model, first part: stage 7
+# (shipped_relight_deployed_fewer_flat.yaml) trained 3 more epochs with its own recipe on other
+# scenes (seed 50). Also the control of shipped_continued_relative.yaml: the same data and budget
+# with the deployed loss in mm. README "Training" and "Sensors and densities" (rows 9).
+#   endoddc_train --config config/train/shipped_continued.yaml
+# (init_weights is stage 7's output; the same weights are in the file it was shipped as:
+# git show e8ecba5:models/endoddc_cpu.safetensors.)
 data:
   format: synthetic
   points: 500
@@ -45,7 +47,5 @@ keep_checkpoints: 2
 seed: 50
 threads: 1
 loss:
-  deployed: 16.0
-  deployed_relative: true
-  deployed_floor_mm: 0.5
-out_dir: runs/stage7_relative
+  deployed: 2.0
+out_dir: runs/shipped_continued

@@ -1,6 +1,8 @@
-# Stage 7 (shipped_relight_deployed_fewer_flat.yaml) trained 3 more epochs with its own recipe on
-# other scenes (seed 50): the control of stage7_relative.yaml, the same data and budget with the
-# deployed loss in mm. A tuning row (README "Sensors and densities"); init_weights is stage 7's output.
+# The eighth stage of the shipped default model, second part: shipped_continued.yaml's output
+# trained 3 more epochs with the same recipe on other scenes (seed 51). shipped_continued_seed52.yaml
+# is the same from the same weights on other scenes again; the shipped weights are the element-wise
+# mean of the two runs' model_last.safetensors (endoddc_convert --average, README "Training").
+#   endoddc_train --config config/train/shipped_continued_seed51.yaml
 data:
   format: synthetic
   points: 500
@@ -19,7 +21,7 @@ data:
   frames: 1500
   frames_per_scene: 5
   val_frames: 20
-  seed: 50
+  seed: 51
   workers: 0
   height: 128
   width: 160
@@ -28,7 +30,7 @@ data:
   rgb_dropout: 0.15
   relight: 0.5
 model: config/model/cpu_prefill.yaml
-init_weights: runs/shipped_relight_deployed_fewer_flat/model_last.safetensors
+init_weights: runs/shipped_continued/model_last.safetensors
 optimizer:
   lr: 6.0e-5
   weight_decay: 0.01
@@ -40,8 +42,8 @@ epochs: 3
 batch_size: 2
 checkpoint_every_steps: 250
 keep_checkpoints: 2
-seed: 50
+seed: 51
 threads: 1
 loss:
   deployed: 2.0
-out_dir: runs/stage7_more
+out_dir: runs/shipped_continued_seed51

@@ -1,7 +1,8 @@
-# stage7_more.yaml's output trained 3 more epochs with the same recipe on other scenes (seed 52).
-# With stage8_seed51.yaml, the same from the same weights on other scenes again, it is one of two
-# fine-tunes whose element-wise weight average is a candidate too. A tuning row (README "Sensors
-# and densities"); init_weights is stage7_more.yaml's output.
+# Stage 7 (shipped_relight_deployed_fewer_flat.yaml) trained 3 more epochs on other scenes (seed 50)
+# with the loss on the published depth in units of the nearest fill's error on the same frame
+# (loss.deployed_relative, train/deployed_depth.h): every frame counts by its gain over the
+# baseline, as the evaluation counts it, instead of by its error in mm. A tuning row (README
+# "Sensors and densities", rows 9); init_weights is stage 7's output.
 data:
   format: synthetic
   points: 500
@@ -20,7 +21,7 @@ data:
   frames: 1500
   frames_per_scene: 5
   val_frames: 20
-  seed: 52
+  seed: 50
   workers: 0
   height: 128
   width: 160
@@ -29,7 +30,7 @@ data:
   rgb_dropout: 0.15
   relight: 0.5
 model: config/model/cpu_prefill.yaml
-init_weights: runs/stage7_more/model_last.safetensors
+init_weights: runs/shipped_relight_deployed_fewer_flat/model_last.safetensors
 optimizer:
   lr: 6.0e-5
   weight_decay: 0.01
@@ -41,8 +42,10 @@ epochs: 3
 batch_size: 2
 checkpoint_every_steps: 250
 keep_checkpoints: 2
-seed: 52
+seed: 50
 threads: 1
 loss:
-  deployed: 2.0
-out_dir: runs/stage8_seed52
+  deployed: 16.0
+  deployed_relative: true
+  deployed_floor_mm: 0.5
+out_dir: runs/shipped_continued_relative
