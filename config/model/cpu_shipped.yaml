@@ -1,10 +1,8 @@
 # The shipped file's stored options (models/endoddc_cpu.safetensors): config/model/cpu_prefill.yaml's
-# network, the one stages 6 to 8 were trained with, run with three ConvGRU iterations (the same
+# network, the one stages 6 to 9 were trained with, run with three ConvGRU iterations (the same
 # update block once more, no new parameters) and one trailing DDIM step instead of two and two;
-# chosen on the tuning split (README "Sensors and densities"). Stored with the weights (the mean of
-# the eighth stage's two runs) by
-#   endoddc_convert --input runs/shipped_continued_seed51/model_last.safetensors \
-#                   --average runs/shipped_continued_seed52/model_last.safetensors \
+# chosen on the tuning split (README "Sensors and densities"). Stored with the weights by
+#   endoddc_convert --input runs/shipped_continued_mean_seed53/model_last.safetensors \
 #                   --output models/endoddc_cpu.safetensors --model-options config/model/cpu_shipped.yaml
 preset: tiny
 input_height: 128

@@ -1,7 +1,7 @@
 # The eighth stage of the shipped default model, second part: shipped_continued.yaml's output
 # trained 3 more epochs with the same recipe on other scenes (seed 52). shipped_continued_seed51.yaml
-# is the same from the same weights on other scenes again; the shipped weights are the element-wise
-# mean of the two runs' model_last.safetensors (endoddc_convert --average, README "Training").
+# is the same from the same weights on other scenes again; the ninth stage starts from the
+# element-wise mean of the two runs' model_last.safetensors (endoddc_convert --average, README "Training").
 #   endoddc_train --config config/train/shipped_continued_seed52.yaml
 data:
   format: synthetic

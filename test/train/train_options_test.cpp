@@ -261,10 +261,10 @@ TEST(TrainOptions, TheShippedModelsSensorStageDrawsSensorsOverTheDocumentedRange
   EXPECT_GT(options.data.sensors.noise_probability, 0.0);
 }
 
-// The shipped weights are the mean of two runs (endoddc_convert --average): a weight average is only
-// a model where both runs start from the same weights with the same recipe, so the two configs must
-// differ in their seeds and outputs alone.
-TEST(TrainOptions, EveryConfigOfTheRepositoryParsesAndTheShippedLastStageIsTwoSeedsOfOneRecipe) {
+// The shipped model's eighth stage is the mean of two runs (endoddc_convert --average), which the
+// last stage starts from: a weight average is only a model where both runs start from the same
+// weights with the same recipe, so the two configs must differ in their seeds and outputs alone.
+TEST(TrainOptions, EveryConfigOfTheRepositoryParsesAndTheShippedAverageIsTwoSeedsOfOneRecipe) {
   int64_t configs = 0;
   for (const auto& entry : std::filesystem::directory_iterator(test::source_dir() + "/config/train")) {
     if (entry.path().extension() != ".yaml") continue;
@@ -293,6 +293,13 @@ TEST(TrainOptions, EveryConfigOfTheRepositoryParsesAndTheShippedLastStageIsTwoSe
   same_recipe.data.seed = first.data.seed;
   same_recipe.out_dir = first.out_dir;
   EXPECT_EQ(train_options_to_json(same_recipe), train_options_to_json(first));
+  // The last stage: the same recipe again, from the mean, on other scenes.
+  const auto last = config("shipped_continued_mean_seed53");
+  EXPECT_EQ(last.init_weights, "runs/shipped_continued_mean/model.safetensors");
+  EXPECT_NE(last.data.seed, first.data.seed);
+  EXPECT_NE(last.data.seed, second.data.seed);
+  EXPECT_EQ(last.data.relight, first.data.relight);
+  EXPECT_EQ(last.loss.weights.deployed, first.loss.weights.deployed);
 }
 
 TEST(TrainOptions, UnreadableFileIsAConfigError) {
