@@ -192,7 +192,7 @@ TEST_F(ConvertToolTest, FailuresExitNonZeroWithAMessage) {
   expect_failure(corrupt, "corrupt.safetensors");
 }
 
-// --average: the weight average of fine-tunes from one start (the shipped model's last stage). Float
+// --average: the weight average of fine-tunes from one start (the shipped model's eighth stage). Float
 // tensors become the mean of every file's, step counters stay the input's, and files of another
 // network are refused.
 TEST_F(ConvertToolTest, AveragesWeightFilesOfOneNetwork) {
