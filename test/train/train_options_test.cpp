@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "endoddc/train/train_options.h"
 #include "support/shared_paths.h"
@@ -261,29 +262,21 @@ TEST(TrainOptions, TheShippedModelsSensorStageDrawsSensorsOverTheDocumentedRange
   EXPECT_GT(options.data.sensors.noise_probability, 0.0);
 }
 
-// The shipped model's eighth stage is the mean of two runs (endoddc_convert --average), which the
-// last stage starts from: a weight average is only a model where both runs start from the same
-// weights with the same recipe, so the two configs must differ in their seeds and outputs alone.
-TEST(TrainOptions, EveryConfigOfTheRepositoryParsesAndTheShippedAverageIsTwoSeedsOfOneRecipe) {
-  int64_t configs = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(test::source_dir() + "/config/train")) {
-    if (entry.path().extension() != ".yaml") continue;
-    ++configs;
-    EXPECT_NO_THROW(load_train_options(entry.path().string()).validate()) << entry.path();
-  }
-  EXPECT_GE(configs, 8);
-  const auto config = [](const std::string& name) {
-    return load_train_options(test::source_dir() + "/config/train/" + name + ".yaml");
-  };
-  const auto first = config("shipped_continued_seed51"), second = config("shipped_continued_seed52");
-  const auto start = config("shipped_continued");
-  for (const auto* last : {&first, &second}) {
-    EXPECT_GT(last->data.rgb_dropout, 0.0);
-    EXPECT_GT(last->data.relight, 0.0);
-    EXPECT_GT(last->loss.weights.deployed, 0.0);
-    EXPECT_LT(last->data.frames_per_scene, 25);
-    EXPECT_TRUE(last->data.sensor_range);
-    EXPECT_EQ(last->init_weights, start.out_dir + "/model_last.safetensors");
+TrainOptions repository_config(const std::string& name) {
+  return load_train_options(test::source_dir() + "/config/train/" + name + ".yaml");
+}
+
+// A weight average (endoddc_convert --average) is only a model where its runs start from the same
+// weights with the same recipe: two configs that differ in their seeds and outputs alone.
+void expect_two_seeds_of_one_recipe(const TrainOptions& first, const TrainOptions& second,
+                                    const std::string& start_weights) {
+  for (const auto* run : {&first, &second}) {
+    EXPECT_GT(run->data.rgb_dropout, 0.0);
+    EXPECT_GT(run->data.relight, 0.0);
+    EXPECT_GT(run->loss.weights.deployed, 0.0);
+    EXPECT_LT(run->data.frames_per_scene, 25);
+    EXPECT_TRUE(run->data.sensor_range);
+    EXPECT_EQ(run->init_weights, start_weights);
   }
   EXPECT_NE(first.seed, second.seed);
   EXPECT_NE(first.data.seed, second.data.seed);
@@ -292,14 +285,48 @@ TEST(TrainOptions, EveryConfigOfTheRepositoryParsesAndTheShippedAverageIsTwoSeed
   same_recipe.seed = first.seed;
   same_recipe.data.seed = first.data.seed;
   same_recipe.out_dir = first.out_dir;
+  same_recipe.init_weights = first.init_weights;
   EXPECT_EQ(train_options_to_json(same_recipe), train_options_to_json(first));
-  // The last stage: the same recipe again, from the mean, on other scenes.
-  const auto last = config("shipped_continued_mean_seed53");
-  EXPECT_EQ(last.init_weights, "runs/shipped_continued_mean/model.safetensors");
-  EXPECT_NE(last.data.seed, first.data.seed);
-  EXPECT_NE(last.data.seed, second.data.seed);
-  EXPECT_EQ(last.data.relight, first.data.relight);
-  EXPECT_EQ(last.loss.weights.deployed, first.loss.weights.deployed);
+}
+
+TEST(TrainOptions, EveryConfigOfTheRepositoryParses) {
+  int64_t configs = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(test::source_dir() + "/config/train")) {
+    if (entry.path().extension() != ".yaml") continue;
+    ++configs;
+    EXPECT_NO_THROW(load_train_options(entry.path().string()).validate()) << entry.path();
+  }
+  EXPECT_GE(configs, 8);
+}
+
+// The shipped model's stages from the eighth on (README "Training"): stages 8 and 10 are the mean of
+// two runs, the stage after each starts from that mean, and the last stage's run has a second seed
+// beside it (a tuning row); one recipe throughout, each run on scenes of its own.
+TEST(TrainOptions, TheShippedStagesAverageTwoSeedsOfOneRecipeAndGoOnFromTheMean) {
+  const auto stage8_a = repository_config("shipped_continued_seed51");
+  const auto stage8_b = repository_config("shipped_continued_seed52");
+  expect_two_seeds_of_one_recipe(stage8_a, stage8_b,
+                                 repository_config("shipped_continued").out_dir + "/model_last.safetensors");
+  const auto stage9 = repository_config("shipped_continued_mean_seed53");
+  EXPECT_EQ(stage9.init_weights, "runs/shipped_continued_mean/model.safetensors");
+  const auto stage10_a = repository_config("stage9_seed55");
+  const auto stage10_b = repository_config("stage9_seed56");
+  expect_two_seeds_of_one_recipe(stage10_a, stage10_b, stage9.out_dir + "/model_last.safetensors");
+  const auto stage11_a = repository_config("stage9_mean_seed57");
+  const auto stage11_b = repository_config("stage9_mean_seed58");
+  expect_two_seeds_of_one_recipe(stage11_a, stage11_b, "runs/stage9_mean/model.safetensors");
+  // The same recipe at every stage, each on scenes no earlier stage trained on.
+  std::vector<uint64_t> scene_seeds;
+  for (const auto* stage : {&stage8_a, &stage8_b, &stage9, &stage10_a, &stage10_b, &stage11_a, &stage11_b}) {
+    auto recipe = *stage;
+    recipe.seed = stage8_a.seed;
+    recipe.data.seed = stage8_a.data.seed;
+    recipe.out_dir = stage8_a.out_dir;
+    recipe.init_weights = stage8_a.init_weights;
+    EXPECT_EQ(train_options_to_json(recipe), train_options_to_json(stage8_a)) << stage->out_dir;
+    for (const auto seed : scene_seeds) EXPECT_NE(stage->data.seed, seed) << stage->out_dir;
+    scene_seeds.push_back(stage->data.seed);
+  }
 }
 
 TEST(TrainOptions, UnreadableFileIsAConfigError) {
