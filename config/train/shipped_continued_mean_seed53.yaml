@@ -1,9 +1,9 @@
-# The ninth stage of the shipped default model (README "Training"): the mean
-# of shipped_continued_seed51.yaml's and _seed52.yaml's weights (stage 8), written by
+# The ninth stage of the shipped default model (README "Training"): the mean of
+# shipped_continued_seed51.yaml's and _seed52.yaml's weights (stage 8), written by
 #   endoddc_convert --input runs/shipped_continued_seed51/model_last.safetensors \
 #       --average runs/shipped_continued_seed52/model_last.safetensors --output runs/shipped_continued_mean/model.safetensors
-# trained 3 more epochs with the same recipe on other scenes (seed 53). The tenth stage
-# (stage9_seed55.yaml, stage9_seed56.yaml) starts from its model_last.safetensors.
+# trained 3 more epochs with the same recipe on other scenes (seed 53). The two runs of the tenth
+# stage (stage9_seed55.yaml, stage9_seed56.yaml) start from its model_last.safetensors.
 #   endoddc_train --config config/train/shipped_continued_mean_seed53.yaml
 data:
   format: synthetic

@@ -270,6 +270,7 @@ TrainOptions repository_config(const std::string& name) {
 // weights with the same recipe: two configs that differ in their seeds and outputs alone.
 void expect_two_seeds_of_one_recipe(const TrainOptions& first, const TrainOptions& second,
                                     const std::string& start_weights) {
+  SCOPED_TRACE(first.out_dir + " and " + second.out_dir);
   for (const auto* run : {&first, &second}) {
     EXPECT_GT(run->data.rgb_dropout, 0.0);
     EXPECT_GT(run->data.relight, 0.0);
@@ -285,7 +286,6 @@ void expect_two_seeds_of_one_recipe(const TrainOptions& first, const TrainOption
   same_recipe.seed = first.seed;
   same_recipe.data.seed = first.data.seed;
   same_recipe.out_dir = first.out_dir;
-  same_recipe.init_weights = first.init_weights;
   EXPECT_EQ(train_options_to_json(same_recipe), train_options_to_json(first));
 }
 
@@ -296,37 +296,49 @@ TEST(TrainOptions, EveryConfigOfTheRepositoryParses) {
     ++configs;
     EXPECT_NO_THROW(load_train_options(entry.path().string()).validate()) << entry.path();
   }
-  EXPECT_GE(configs, 8);
+  EXPECT_GE(configs, 20);
 }
 
 // The shipped model's stages from the eighth on (README "Training"): stages 8 and 10 are the mean of
 // two runs, the stage after each starts from that mean, and the last stage's run has a second seed
 // beside it (a tuning row); one recipe throughout, each run on scenes of its own.
 TEST(TrainOptions, TheShippedStagesAverageTwoSeedsOfOneRecipeAndGoOnFromTheMean) {
+  // Where README "Training" writes the two means (endoddc_convert --average, steps 8 and 10).
+  const std::string stage8_mean = "runs/shipped_continued_mean/model.safetensors";
+  const std::string stage10_mean = "runs/stage9_mean/model.safetensors";
+  const auto stage8_start = repository_config("shipped_continued");
   const auto stage8_a = repository_config("shipped_continued_seed51");
   const auto stage8_b = repository_config("shipped_continued_seed52");
-  expect_two_seeds_of_one_recipe(stage8_a, stage8_b,
-                                 repository_config("shipped_continued").out_dir + "/model_last.safetensors");
+  expect_two_seeds_of_one_recipe(stage8_a, stage8_b, stage8_start.out_dir + "/model_last.safetensors");
   const auto stage9 = repository_config("shipped_continued_mean_seed53");
-  EXPECT_EQ(stage9.init_weights, "runs/shipped_continued_mean/model.safetensors");
+  EXPECT_EQ(stage9.init_weights, stage8_mean);
   const auto stage10_a = repository_config("stage9_seed55");
   const auto stage10_b = repository_config("stage9_seed56");
   expect_two_seeds_of_one_recipe(stage10_a, stage10_b, stage9.out_dir + "/model_last.safetensors");
   const auto stage11_a = repository_config("stage9_mean_seed57");
   const auto stage11_b = repository_config("stage9_mean_seed58");
-  expect_two_seeds_of_one_recipe(stage11_a, stage11_b, "runs/stage9_mean/model.safetensors");
-  // The same recipe at every stage, each on scenes no earlier stage trained on.
+  expect_two_seeds_of_one_recipe(stage11_a, stage11_b, stage10_mean);
+  // The same recipe at every stage, each run on scenes no other run trained on, and no run writing
+  // over a mean that a later stage starts from.
+  const TrainOptions* stages[] = {&stage8_start, &stage8_a, &stage8_b, &stage9,
+                                  &stage10_a,    &stage10_b, &stage11_a, &stage11_b};
+  const auto recipe_of = [](TrainOptions options) {
+    options.seed = 0;
+    options.data.seed = 0;
+    options.out_dir.clear();
+    options.init_weights.clear();
+    return train_options_to_json(options);
+  };
   std::vector<uint64_t> scene_seeds;
-  for (const auto* stage : {&stage8_a, &stage8_b, &stage9, &stage10_a, &stage10_b, &stage11_a, &stage11_b}) {
-    auto recipe = *stage;
-    recipe.seed = stage8_a.seed;
-    recipe.data.seed = stage8_a.data.seed;
-    recipe.out_dir = stage8_a.out_dir;
-    recipe.init_weights = stage8_a.init_weights;
-    EXPECT_EQ(train_options_to_json(recipe), train_options_to_json(stage8_a)) << stage->out_dir;
-    for (const auto seed : scene_seeds) EXPECT_NE(stage->data.seed, seed) << stage->out_dir;
+  for (const auto* stage : stages) {
+    SCOPED_TRACE(stage->out_dir);
+    EXPECT_EQ(recipe_of(*stage), recipe_of(stage8_a));
+    for (const auto seed : scene_seeds) EXPECT_NE(stage->data.seed, seed);
     scene_seeds.push_back(stage->data.seed);
+    EXPECT_NE(stage->out_dir + "/model.safetensors", stage8_mean);
+    EXPECT_NE(stage->out_dir + "/model.safetensors", stage10_mean);
   }
+  EXPECT_EQ(scene_seeds.size(), 8u);
 }
 
 TEST(TrainOptions, UnreadableFileIsAConfigError) {
