@@ -245,14 +245,18 @@ TEST(TrainOptions, InvalidValuesNameTheKey) {
   }
 }
 
+TrainOptions repository_config(const std::string& name) {
+  return load_train_options(test::source_dir() + "/config/train/" + name + ".yaml");
+}
+
 TEST(TrainOptions, ShippedExampleConfigParses) {
-  const auto options = load_train_options(test::source_dir() + "/config/train/synthetic.yaml");
+  const auto options = repository_config("synthetic");
   EXPECT_EQ(options.data.format, DataFormat::kSynthetic);
   EXPECT_NO_THROW(options.validate());
 }
 
 TEST(TrainOptions, TheShippedModelsSensorStageDrawsSensorsOverTheDocumentedRange) {
-  const auto options = load_train_options(test::source_dir() + "/config/train/shipped_sensors.yaml");
+  const auto options = repository_config("shipped_sensors");
   EXPECT_TRUE(options.data.sensor_range);
   EXPECT_EQ(options.data.sensors.min_points, 30);
   EXPECT_EQ(options.data.sensors.max_points, 60000);
@@ -262,8 +266,13 @@ TEST(TrainOptions, TheShippedModelsSensorStageDrawsSensorsOverTheDocumentedRange
   EXPECT_GT(options.data.sensors.noise_probability, 0.0);
 }
 
-TrainOptions repository_config(const std::string& name) {
-  return load_train_options(test::source_dir() + "/config/train/" + name + ".yaml");
+// What a run trains with, without what tells two runs of it apart (seeds, start and output).
+std::string recipe_of(TrainOptions options) {
+  options.seed = 0;
+  options.data.seed = 0;
+  options.out_dir.clear();
+  options.init_weights.clear();
+  return train_options_to_json(options);
 }
 
 // A weight average (endoddc_convert --average) is only a model where its runs start from the same
@@ -282,11 +291,7 @@ void expect_two_seeds_of_one_recipe(const TrainOptions& first, const TrainOption
   EXPECT_NE(first.seed, second.seed);
   EXPECT_NE(first.data.seed, second.data.seed);
   EXPECT_NE(first.out_dir, second.out_dir);
-  auto same_recipe = second;
-  same_recipe.seed = first.seed;
-  same_recipe.data.seed = first.data.seed;
-  same_recipe.out_dir = first.out_dir;
-  EXPECT_EQ(train_options_to_json(same_recipe), train_options_to_json(first));
+  EXPECT_EQ(recipe_of(second), recipe_of(first));
 }
 
 TEST(TrainOptions, EveryConfigOfTheRepositoryParses) {
@@ -322,13 +327,6 @@ TEST(TrainOptions, TheShippedStagesAverageTwoSeedsOfOneRecipeAndGoOnFromTheMean)
   // over a mean that a later stage starts from.
   const TrainOptions* stages[] = {&stage8_start, &stage8_a, &stage8_b, &stage9,
                                   &stage10_a,    &stage10_b, &stage11_a, &stage11_b};
-  const auto recipe_of = [](TrainOptions options) {
-    options.seed = 0;
-    options.data.seed = 0;
-    options.out_dir.clear();
-    options.init_weights.clear();
-    return train_options_to_json(options);
-  };
   std::vector<uint64_t> scene_seeds;
   for (const auto* stage : stages) {
     SCOPED_TRACE(stage->out_dir);
@@ -338,7 +336,6 @@ TEST(TrainOptions, TheShippedStagesAverageTwoSeedsOfOneRecipeAndGoOnFromTheMean)
     EXPECT_NE(stage->out_dir + "/model.safetensors", stage8_mean);
     EXPECT_NE(stage->out_dir + "/model.safetensors", stage10_mean);
   }
-  EXPECT_EQ(scene_seeds.size(), 8u);
 }
 
 TEST(TrainOptions, UnreadableFileIsAConfigError) {

@@ -192,9 +192,9 @@ TEST_F(ConvertToolTest, FailuresExitNonZeroWithAMessage) {
   expect_failure(corrupt, "corrupt.safetensors");
 }
 
-// --average: the weight average of fine-tunes from one start (the shipped model's eighth stage). Float
-// tensors become the mean of every file's, step counters stay the input's, and files of another
-// network are refused.
+// --average: the weight average of fine-tunes from one start (the shipped model's eighth and tenth
+// stages). Float tensors become the mean of every file's, step counters stay the input's, and files
+// of another network are refused.
 TEST_F(ConvertToolTest, AveragesWeightFilesOfOneNetwork) {
   const auto counter_a = torch::tensor(int64_t{5}), counter_b = torch::tensor(int64_t{9});
   const auto a = torch::randn({4, 3}), b = torch::randn({4, 3}), c = torch::randn({4, 3});
