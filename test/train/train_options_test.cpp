@@ -338,6 +338,30 @@ TEST(TrainOptions, TheShippedStagesAverageTwoSeedsOfOneRecipeAndGoOnFromTheMean)
   }
 }
 
+// The tuning rows from the shipped weights (README "Sensors and densities", rows 11): two seeds of the
+// shipped stage's recipe, and two with one frame per scene and nothing else changed, so each row
+// measures what it names.
+TEST(TrainOptions, TheRowsFromTheShippedWeightsKeepItsRecipeOrChangeOnlyTheFramesPerScene) {
+  const auto shipped = repository_config("stage9_mean_seed57");
+  const auto shipped_weights = shipped.out_dir + "/model_last.safetensors";
+  const auto again_a = repository_config("stage11_seed61");
+  const auto again_b = repository_config("stage11_seed62");
+  expect_two_seeds_of_one_recipe(again_a, again_b, shipped_weights);
+  EXPECT_EQ(recipe_of(again_a), recipe_of(shipped));
+  const auto one_frame_a = repository_config("stage11_one_frame_seed59");
+  const auto one_frame_b = repository_config("stage11_one_frame_seed60");
+  expect_two_seeds_of_one_recipe(one_frame_a, one_frame_b, shipped_weights);
+  EXPECT_EQ(one_frame_a.data.frames_per_scene, 1);
+  EXPECT_GT(shipped.data.frames_per_scene, 1);
+  auto with_shipped_frames_per_scene = one_frame_a;
+  with_shipped_frames_per_scene.data.frames_per_scene = shipped.data.frames_per_scene;
+  EXPECT_EQ(recipe_of(with_shipped_frames_per_scene), recipe_of(shipped));
+  for (const auto* run : {&again_a, &again_b, &one_frame_a, &one_frame_b}) {
+    SCOPED_TRACE(run->out_dir);
+    EXPECT_NE(run->data.seed, shipped.data.seed);
+  }
+}
+
 TEST(TrainOptions, UnreadableFileIsAConfigError) {
   EXPECT_THROW(load_train_options("/nonexistent/train.yaml"), io::ConfigError);
 }
