@@ -2,9 +2,12 @@
 # The shipped model (or WEIGHTS) across densities, sensor patterns and scene settings: the README's
 # "Sensors and densities" tables and the ablation's figures. For every setting and pattern,
 # endoddc_evaluate on a synthetic test split whose scene seeds were never used in training (seed
-# 1000; training uses 43..45) with the sweep over COUNTS; every method gets the same samples.
+# 1000; training uses 43..64) with the sweep over COUNTS; every method gets the same samples. Each
+# test frame is a scene of its own (SCENE_FRAMES=1): a split of one scene measures that scene, and
+# on a held-out setting two scenes differ by more than two models do.
 #   scripts/evaluate_sensors.sh OUT [extra endoddc_evaluate flags, e.g. --no-sample-correction]
-# Environment: FRAMES (test frames per split, 50), SETTINGS, PATTERNS, COUNTS (comma-separated),
+# Environment: FRAMES (test frames per split, 50), SCENE_FRAMES (test frames per scene, 1),
+# SCENE_SEED (1000; the tuning split is 2000), SETTINGS, PATTERNS, COUNTS (comma-separated),
 # WEIGHTS (a safetensors file; empty = the shipped model), ENDODDC_EVAL_DATA (where the splits are
 # kept between runs), REUSE=1 (keep the runs already in OUT). Writes OUT/digest.json and prints the
 # tables.
@@ -17,6 +20,8 @@ bin="${ENDODDC_BIN_DIR:-$ENDODDC_TOOLS_DIR}"
 out="${1:?usage: scripts/evaluate_sensors.sh OUT [endoddc_evaluate flags]}"
 shift
 frames="${FRAMES:-50}"
+scene_frames="${SCENE_FRAMES:-1}"
+scene_seed="${SCENE_SEED:-1000}"
 settings_list="${SETTINGS:-default randomized light_placement exposure_mode tissue wall_shape all}"
 patterns="${PATTERNS:-uniform grid spots stereo}"
 counts="${COUNTS:-50,500,5000,50000}"
@@ -26,9 +31,9 @@ first_count="${counts%%,*}"
 
 mkdir -p "$out" "$data_root"
 for settings in $settings_list; do
-  data="$data_root/${settings}_$frames"
-  [ -f "$data/manifest.json" ] || "$bin/endoddc_synth" --out "$data" --frames $((2 * frames)) --seed 1000 \
-    --split 0.5 0 0.5 --settings "$settings" --quiet
+  data="$data_root/${settings}_${frames}_seed${scene_seed}_scenes_of_$scene_frames"
+  [ -f "$data/manifest.json" ] || "$bin/endoddc_synth" --out "$data" --frames $((2 * frames)) --seed "$scene_seed" \
+    --split 0.5 0 0.5 --frames-per-sequence "$scene_frames" --settings "$settings" --quiet
   for pattern in $patterns; do
     # REUSE=1 keeps runs that finished before (their summary.json is there).
     [ -n "${REUSE:-}" ] && [ -f "$out/eval_${settings}_$pattern/summary.json" ] && continue

@@ -1,8 +1,9 @@
 # The shipped file's stored options (models/endoddc_cpu.safetensors): config/model/cpu_prefill.yaml's
-# network, the one stages 6 to 11 were trained with, run with three ConvGRU iterations (the same
+# network, the one stages 6 to 12 were trained with, run with three ConvGRU iterations (the same
 # update block once more, no new parameters) and one trailing DDIM step instead of two and two;
-# chosen on the tuning split (README "Sensors and densities"). Stored with the weights by
-#   endoddc_convert --input runs/stage9_mean_seed57/model_last.safetensors \
+# chosen on the tuning split (README "Sensors and densities"). Stored with the weights (stage 12:
+# README "Training") by
+#   endoddc_convert --input runs/stage12_mean/model.safetensors \
 #                   --output models/endoddc_cpu.safetensors --model-options config/model/cpu_shipped.yaml
 preset: tiny
 input_height: 128

@@ -1,9 +1,10 @@
-# The eleventh and last stage of the shipped default model: the tenth stage (the mean of
+# The eleventh stage of the shipped default model: the tenth stage (the mean of
 # stage9_seed55.yaml's and stage9_seed56.yaml's weights, runs/stage9_mean/model.safetensors) trained
 # 3 more epochs with the same recipe on other scenes (seed 57). Chosen on the tuning split (README
-# "Sensors and densities", rows 10); its model_last.safetensors, with config/model/cpu_shipped.yaml's
-# options, is the shipped file (models/endoddc_cpu.safetensors). stage9_mean_seed58.yaml is the same
-# from the same weights on other scenes again, a tuning row.
+# "Sensors and densities", rows 10). The twelfth and last stage, the shipped file
+# (models/endoddc_cpu.safetensors), is the element-wise mean of its model_last.safetensors and the
+# two runs from it of stage11_one_frame_seed59.yaml and _seed60.yaml (README "Training").
+# stage9_mean_seed58.yaml is the same from the same weights on other scenes again, a tuning row.
 #   endoddc_train --config config/train/stage9_mean_seed57.yaml
 data:
   format: synthetic

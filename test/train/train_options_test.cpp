@@ -40,6 +40,7 @@ data:
   workers: 2
   rgb_dropout: 0.25
   relight: 0.75
+  depth_warp: 0.4
 model: tiny
 init_weights: /weights/imagenet.safetensors
 init_prefix: backbone.
@@ -99,6 +100,7 @@ void expect_every_key(const TrainOptions& o) {
   EXPECT_EQ(o.data.frames_per_scene, 4);
   EXPECT_EQ(o.data.rgb_dropout, 0.25);
   EXPECT_EQ(o.data.relight, 0.75);
+  EXPECT_EQ(o.data.depth_warp, 0.4);
   EXPECT_EQ(o.data.seed, 7u);
   EXPECT_EQ(o.data.workers, 2);
   EXPECT_EQ(o.model, "tiny");
@@ -222,6 +224,8 @@ TEST(TrainOptions, InvalidValuesNameTheKey) {
       {"data: {rgb_dropout: .nan}", "'data.rgb_dropout'"},
       {"data: {relight: 1.01}", "'data.relight'"},
       {"data: {relight: -1}", "'data.relight'"},
+      {"data: {depth_warp: 1.5}", "'data.depth_warp'"},
+      {"data: {depth_warp: .nan}", "'data.depth_warp'"},
       {"data: {workers: -1}", "'data.workers'"},
       {"data: {format: c3vd}", "'data.dir'"},
       {"data: {format: h5, dir: /d}", "'data.split'"},
@@ -338,27 +342,43 @@ TEST(TrainOptions, TheShippedStagesAverageTwoSeedsOfOneRecipeAndGoOnFromTheMean)
   }
 }
 
-// The tuning rows from the shipped weights (README "Sensors and densities", rows 11): two seeds of the
-// shipped stage's recipe, and two with one frame per scene and nothing else changed, so each row
-// measures what it names.
-TEST(TrainOptions, TheRowsFromTheShippedWeightsKeepItsRecipeOrChangeOnlyTheFramesPerScene) {
-  const auto shipped = repository_config("stage9_mean_seed57");
-  const auto shipped_weights = shipped.out_dir + "/model_last.safetensors";
+// `run` is `recipe` with one field of its data changed and nothing else (seeds and outputs aside).
+template <typename Field>
+void expect_recipe_but(const TrainOptions& run, const TrainOptions& recipe, Field TrainDataOptions::*field) {
+  SCOPED_TRACE(run.out_dir);
+  EXPECT_NE(run.data.*field, recipe.data.*field);
+  auto restored = run;
+  restored.data.*field = recipe.data.*field;
+  EXPECT_EQ(recipe_of(restored), recipe_of(recipe));
+}
+
+// The rows from stage 11's weights (README "Sensors and densities", rows 11 to 13): two seeds of
+// its recipe, two with one frame per scene (whose mean with stage 11 is stage 12, the shipped
+// weights: README "Training") and two with reshaped surfaces, each pair with nothing else changed,
+// so each row measures what it names, and every run on scenes of its own.
+TEST(TrainOptions, TheRowsFromStage11KeepItsRecipeOrChangeOneThing) {
+  const auto stage11 = repository_config("stage9_mean_seed57");
+  const auto stage11_weights = stage11.out_dir + "/model_last.safetensors";
   const auto again_a = repository_config("stage11_seed61");
   const auto again_b = repository_config("stage11_seed62");
-  expect_two_seeds_of_one_recipe(again_a, again_b, shipped_weights);
-  EXPECT_EQ(recipe_of(again_a), recipe_of(shipped));
+  expect_two_seeds_of_one_recipe(again_a, again_b, stage11_weights);
+  EXPECT_EQ(recipe_of(again_a), recipe_of(stage11));
   const auto one_frame_a = repository_config("stage11_one_frame_seed59");
   const auto one_frame_b = repository_config("stage11_one_frame_seed60");
-  expect_two_seeds_of_one_recipe(one_frame_a, one_frame_b, shipped_weights);
+  expect_two_seeds_of_one_recipe(one_frame_a, one_frame_b, stage11_weights);
+  expect_recipe_but(one_frame_a, stage11, &TrainDataOptions::frames_per_scene);
   EXPECT_EQ(one_frame_a.data.frames_per_scene, 1);
-  EXPECT_GT(shipped.data.frames_per_scene, 1);
-  auto with_shipped_frames_per_scene = one_frame_a;
-  with_shipped_frames_per_scene.data.frames_per_scene = shipped.data.frames_per_scene;
-  EXPECT_EQ(recipe_of(with_shipped_frames_per_scene), recipe_of(shipped));
-  for (const auto* run : {&again_a, &again_b, &one_frame_a, &one_frame_b}) {
+  const auto warp_a = repository_config("stage11_depth_warp_seed63");
+  const auto warp_b = repository_config("stage11_depth_warp_seed64");
+  expect_two_seeds_of_one_recipe(warp_a, warp_b, stage11_weights);
+  expect_recipe_but(warp_a, stage11, &TrainDataOptions::depth_warp);
+  EXPECT_GT(warp_a.data.depth_warp, 0.0);
+  const TrainOptions* rows[] = {&again_a, &again_b, &one_frame_a, &one_frame_b, &warp_a, &warp_b};
+  for (const auto* run : rows) {
     SCOPED_TRACE(run->out_dir);
-    EXPECT_NE(run->data.seed, shipped.data.seed);
+    EXPECT_NE(run->data.seed, stage11.data.seed);
+    for (const auto* other : rows)
+      if (other != run) EXPECT_NE(run->data.seed, other->data.seed) << other->out_dir;
   }
 }
 

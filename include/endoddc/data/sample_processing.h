@@ -29,6 +29,10 @@ struct SampleProcessing {
   /// smooth gain field) after its sparse depth is drawn and before the dropout: photometry beyond
   /// the renderer's ranges, on the same geometry and samples. In [0, 1].
   double relight = 0.0;
+  /// Probability that a sample's surface is reshaped (data/depth_warp.h: a smooth gain on the
+  /// ground-truth depth) after the transform and before the sparse depth is drawn from it, so the
+  /// samples lie on the new surface while the image shows the old one. In [0, 1].
+  double depth_warp = 0.0;
   /// Seed of all the randomness (the reference seeds 43 for testing).
   uint64_t seed = 43;
 

@@ -53,6 +53,10 @@ struct TrainDataOptions {
   /// exposure, gamma, tissue colour and a smooth gain field beyond the renderer's ranges). 0 = the
   /// reference's training.
   double relight = 0.0;
+  /// Training only: the probability that a sample's surface is reshaped before its sparse depth is
+  /// drawn (data::SampleProcessing::depth_warp: a smooth gain on the ground-truth depth, the image
+  /// as rendered). 0 = the reference's training.
+  double depth_warp = 0.0;
 };
 
 /// AdamW over all parameters, no parameter groups (NETWORK.md §11.5).
@@ -165,6 +169,7 @@ void visit(V& v, TrainDataOptions& o) {
   v.field("augment", o.augment);
   v.field("rgb_dropout", o.rgb_dropout);
   v.field("relight", o.relight);
+  v.field("depth_warp", o.depth_warp);
 }
 
 template <typename V>

@@ -84,6 +84,8 @@ void TrainOptions::validate() const {
           "must be in [0, 1]", data.rgb_dropout);
   require(std::isfinite(data.relight) && data.relight >= 0.0 && data.relight <= 1.0, "data.relight", "must be in [0, 1]",
           data.relight);
+  require(std::isfinite(data.depth_warp) && data.depth_warp >= 0.0 && data.depth_warp <= 1.0, "data.depth_warp",
+          "must be in [0, 1]", data.depth_warp);
   const std::string size_rule = "must be a multiple of " + std::to_string(model::kInputMultiple) + " of at least " +
                                 std::to_string(model::kMinInputSide);
   for (const auto& [key, side] : {std::pair<const char*, int64_t>{"data.height", data.height},

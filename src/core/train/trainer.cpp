@@ -90,6 +90,7 @@ data::SampleProcessing processing_for(const TrainDataOptions& d, bool training) 
   if (training) {
     p.rgb_dropout = d.rgb_dropout;
     p.relight = d.relight;
+    p.depth_warp = d.depth_warp;
   }
   p.seed = training ? d.seed : data::mix_seed(d.seed, kValidationScenes);
   return p;

@@ -1,0 +1,50 @@
+# A tuning row (README "Sensors and densities", rows 12): the eleventh stage (the shipped weights,
+# stage9_mean_seed57.yaml's output) trained 3 more epochs with its own recipe on other scenes and
+# half the samples' surfaces reshaped (data.depth_warp: 0.5, data/depth_warp.h), seed 63;
+# stage11_depth_warp_seed64.yaml is its other seed, and their element-wise mean is a row too.
+#   endoddc_train --config config/train/stage11_depth_warp_seed63.yaml
+data:
+  format: synthetic
+  points: 500
+  sensor_range: true
+  sensors:
+    min_points: 30
+    max_points: 60000
+    uniform_weight: 0.4
+    grid_weight: 0.2
+    spots_weight: 0.2
+    stereo_weight: 0.2
+    noise_probability: 0.5
+    max_noise_sigma_mm: 0.2
+    max_noise_relative: 0.01
+    max_outlier_fraction: 0.01
+  frames: 1500
+  frames_per_scene: 5
+  val_frames: 20
+  seed: 63
+  workers: 0
+  height: 128
+  width: 160
+  randomize: true
+  augment: true
+  rgb_dropout: 0.15
+  relight: 0.5
+  depth_warp: 0.5
+model: config/model/cpu_prefill.yaml
+init_weights: runs/stage9_mean_seed57/model_last.safetensors
+optimizer:
+  lr: 6.0e-5
+  weight_decay: 0.01
+schedule:
+  warmup_epochs: 0
+  milestones: [1, 2]
+  gamma: 0.4
+epochs: 3
+batch_size: 2
+checkpoint_every_steps: 250
+keep_checkpoints: 2
+seed: 63
+threads: 1
+loss:
+  deployed: 2.0
+out_dir: runs/stage11_depth_warp_seed63
