@@ -1,7 +1,7 @@
 # One of the twelfth stage's two runs (README "Training"; "Sensors and densities", rows 11): the
-# eleventh stage (stage9_mean_seed57.yaml's output) trained 3 more epochs with its recipe, but with one frame per
-# scene (data.frames_per_scene: 1) instead of five: five times the scene geometries, lights and
-# tissues for the same number of frames (seed 60; stage11_one_frame_seed59.yaml is its other seed).
+# eleventh stage (stage9_mean_seed57.yaml's output) trained 3 more epochs with its recipe, but with
+# one frame per scene (data.frames_per_scene: 1) instead of five: five times the scene
+# geometries, lights and tissues for the same number of frames (seed 60; stage11_one_frame_seed59.yaml is its other seed).
 #   endoddc_train --config config/train/stage11_one_frame_seed60.yaml
 data:
   format: synthetic

@@ -30,9 +30,8 @@ torch::Tensor warp_depth(const torch::Tensor& depth_mm, const DepthWarp& warp) {
     const auto d2 = (x - b.centre_x * aspect).square() + (y - b.centre_y).square();
     log_gain = log_gain + b.amplitude * torch::exp(-d2 / (2.0 * b.radius * b.radius));
   }
-  const auto gain = torch::exp(log_gain.clamp(-kMaxLogGain, kMaxLogGain));
-  const auto depth = depth_mm.to(torch::kFloat);
-  return torch::where(depth > 0, depth * gain, torch::zeros_like(depth)).contiguous();
+  // The gain is positive everywhere, so a pixel without depth (0) stays without.
+  return (depth_mm.to(torch::kFloat) * torch::exp(log_gain.clamp(-kMaxLogGain, kMaxLogGain))).contiguous();
 }
 
 }  // namespace endoddc::data
