@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "endoddc/model/model_options_io.h"
 #include "endoddc/train/train_options.h"
 #include "support/shared_paths.h"
 
@@ -379,6 +380,31 @@ TEST(TrainOptions, TheRowsFromStage11KeepItsRecipeOrChangeOneThing) {
     EXPECT_NE(run->data.seed, stage11.data.seed);
     for (const auto* other : rows)
       if (other != run) EXPECT_NE(run->data.seed, other->data.seed) << other->out_dir;
+  }
+}
+
+// The rows from stage 12's weights with the linear pre-fill (README "Sensors and densities", rows
+// 14): two seeds of stage 12's one-frame-per-scene recipe whose network differs from stage 12's in
+// its pre-fill alone, each on scenes no stage-12 run trained on.
+TEST(TrainOptions, TheLinearPrefillRowsChangeStage12sPrefillAndNothingElse) {
+  const auto one_frame = repository_config("stage11_one_frame_seed59");
+  const auto linear_a = repository_config("stage12_linear_seed65");
+  const auto linear_b = repository_config("stage12_linear_seed66");
+  expect_two_seeds_of_one_recipe(linear_a, linear_b, "runs/stage12_mean/model.safetensors");
+  auto restored = linear_a;
+  restored.model = one_frame.model;
+  EXPECT_EQ(recipe_of(restored), recipe_of(one_frame));
+  const auto source = test::source_dir() + "/";
+  auto linear_network = model::load_model_options(source + linear_a.model);
+  const auto stage12_network = model::load_model_options(source + one_frame.model);
+  EXPECT_EQ(linear_network.prefill, model::PrefillSource::kLinear);
+  EXPECT_EQ(stage12_network.prefill, model::PrefillSource::kNearest);
+  linear_network.prefill = stage12_network.prefill;
+  EXPECT_EQ(model::model_options_to_json(linear_network), model::model_options_to_json(stage12_network));
+  for (const auto* name : {"stage9_mean_seed57", "stage11_one_frame_seed59", "stage11_one_frame_seed60"}) {
+    const auto earlier = repository_config(name);
+    EXPECT_NE(linear_a.data.seed, earlier.data.seed) << name;
+    EXPECT_NE(linear_b.data.seed, earlier.data.seed) << name;
   }
 }
 
