@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# Training images per second on this machine for a model (default: the shipped one's config), one
-# process and two ranks (torchrun: the one of the build's libtorch), from train_log.csv (the mean
-# over the steps after the first two, which pay for allocation). The shipped run's config with
-# this model at the model's own input size (the shipped 128x160; the presets 256x320), batch 2 per
-# rank, no validation.
+# Training images per second on this machine for a model (default: the shipped model's network of
+# stages 4 to 12, the nearest pre-fill), one process and two ranks (torchrun: the one of the
+# build's libtorch), from train_log.csv (the mean over the steps after the first two, which pay
+# for allocation). The shipped run's config with this model at the model's own input size (the
+# shipped 128x160; the presets 256x320), batch 2 per rank, no validation.
 #   scripts/measure_training_throughput.sh [MODEL_YAML_OR_PRESET] [STEPS]
 # Environment: ENDODDC_TRAIN_DEVICE (cpu; cuda: each rank on its own GPU), ENDODDC_TRAIN_PRECISION
 # (fp32 | bf16), ENDODDC_TRAIN_RANKS (the launches, "1 2"; "1" on a machine with one GPU),

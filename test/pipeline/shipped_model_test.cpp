@@ -13,6 +13,7 @@
 #include "endoddc/data/random.h"
 #include "endoddc/data/sensor_range.h"
 #include "endoddc/data/sparse_sampling.h"
+#include "endoddc/model/model_options_io.h"
 #include "endoddc/pipeline/completion_pipeline.h"
 #include "endoddc/synthetic/scene_randomization.h"
 #include "endoddc/synthetic/synthetic_colon.h"
@@ -67,6 +68,19 @@ TEST(ShippedModel, IsThePipelinesDefault) {
   const auto b = loaded.model->named_parameters();
   ASSERT_EQ(a.size(), b.size());
   for (const auto& item : b) EXPECT_TRUE(torch::equal(a[item.key()], item.value())) << item.key();
+}
+
+// The file stores the options README "Training" converts it with (config/model/cpu_shipped.yaml:
+// the linear pre-fill its last stage was trained with, 3 ConvGRU iterations, 1 trailing DDIM step),
+// and the default pipeline runs exactly those.
+TEST(ShippedModel, RunsTheOptionsItWasConvertedWith) {
+  const auto expected = model::load_model_options(
+      (std::filesystem::path(ENDODDC_SOURCE_DIR) / "config/model/cpu_shipped.yaml").string());
+  EXPECT_EQ(expected.prefill, model::PrefillSource::kLinear);
+  const auto loaded = load_shipped_model();
+  EXPECT_EQ(model::model_options_to_json(loaded.model->options()), model::model_options_to_json(expected));
+  CompletionPipeline pipeline{PipelineOptions{}};
+  EXPECT_EQ(model::model_options_to_json(pipeline.model_options()), model::model_options_to_json(expected));
 }
 
 // A trained model, not random weights: on rendered scenes of seeds and settings it never saw, with
