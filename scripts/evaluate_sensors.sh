@@ -2,7 +2,7 @@
 # The shipped model (or WEIGHTS) across densities, sensor patterns and scene settings: the README's
 # "Sensors and densities" tables and the ablation's figures. For every setting and pattern,
 # endoddc_evaluate on a synthetic test split whose scene seeds were never used in training (seed
-# 1000; training uses 43..64) with the sweep over COUNTS; every method gets the same samples. Each
+# 1000; training uses 43..66) with the sweep over COUNTS; every method gets the same samples. Each
 # test frame is a scene of its own (SCENE_FRAMES=1): a split of one scene measures that scene, and
 # on a held-out setting two scenes differ by more than two models do.
 #   scripts/evaluate_sensors.sh OUT [extra endoddc_evaluate flags, e.g. --no-sample-correction]

@@ -354,9 +354,9 @@ void expect_recipe_but(const TrainOptions& run, const TrainOptions& recipe, Fiel
 }
 
 // The rows from stage 11's weights (README "Sensors and densities", rows 11 to 13): two seeds of
-// its recipe, two with one frame per scene (whose mean with stage 11 is stage 12, the shipped
-// weights: README "Training") and two with reshaped surfaces, each pair with nothing else changed,
-// so each row measures what it names, and every run on scenes of its own.
+// its recipe, two with one frame per scene (whose mean with stage 11 is stage 12, the weights
+// stage 13 starts from: README "Training") and two with reshaped surfaces, each pair with nothing
+// else changed, so each row measures what it names, and every run on scenes of its own.
 TEST(TrainOptions, TheRowsFromStage11KeepItsRecipeOrChangeOneThing) {
   const auto stage11 = repository_config("stage9_mean_seed57");
   const auto stage11_weights = stage11.out_dir + "/model_last.safetensors";
